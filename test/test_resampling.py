@@ -1,9 +1,8 @@
 """Tests of latent_control.resampling."""
 
+from latent_control.resampling import resample_sequences, sequence_groups
 import numpy as np
 import pytest
-
-from latent_control.resampling import resample_sequences, sequence_groups
 
 
 def _curve(t):

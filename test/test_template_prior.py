@@ -1,0 +1,145 @@
+"""Tests of latent_control.template_prior (TmP-GPLVM prior, thesis eq. 4.4-4.8)."""
+
+from latent_control.template_prior import diagonal_template, TemplatePrior
+import numpy as np
+import pytest
+from scipy.stats import multivariate_normal
+
+
+def _interleaved_sequences(S, T, rng):
+    """Labels of S sequences of length T, rows shuffled but time order kept per sequence."""
+    seq = np.repeat(np.arange(S) * 3 + 1, T)
+    return seq[rng.permutation(seq.size)]
+
+
+def _central_diff(f, x, h=1e-6):
+    g = np.zeros_like(x)
+    for k in np.ndindex(x.shape):
+        e = np.zeros_like(x)
+        e[k] = h
+        g[k] = (f(x + e) - f(x - e)) / (2 * h)
+    return g
+
+
+def test_diagonal_template():
+    Zbar = diagonal_template(5, 3, scale=2.0)
+    assert Zbar.shape == (5, 3)
+    np.testing.assert_allclose(Zbar[:, 0], [-2, -1, 0, 1, 2])
+    np.testing.assert_array_equal(Zbar[:, 0], Zbar[:, 2])
+
+
+@pytest.mark.parametrize('sigma2', [1e-3, 0.3])
+def test_value_equals_sum_of_multivariate_normal_logpdfs(sigma2):
+    rng = np.random.default_rng(0)
+    S, T, Q = 3, 5, 2
+    seq = _interleaved_sequences(S, T, rng)
+    template = rng.standard_normal((T, Q))
+    prior = TemplatePrior(seq, Q, template=template, sigma2=sigma2)
+    Z = rng.standard_normal((S * T, Q)) * 0.3
+    value, _ = prior.value_and_grad(Z)
+    Khat = np.ones((T, T)) + sigma2 * np.eye(T)
+    expected = 0.0
+    for label in np.unique(seq):
+        rows = np.flatnonzero(seq == label)                   # time order = row order
+        for i in range(Q):
+            expected -= multivariate_normal(template[:, i], Khat).logpdf(Z[rows, i])
+    np.testing.assert_allclose(value, expected, rtol=1e-10)
+
+
+@pytest.mark.parametrize('sigma2', [1e-7, 1e-3, 1.0])
+def test_gradient_matches_finite_differences(sigma2):
+    rng = np.random.default_rng(1)
+    S, T, Q = 3, 6, 2
+    seq = _interleaved_sequences(S, T, rng)
+    prior = TemplatePrior(seq, Q, sigma2=sigma2)
+    Z = prior.initial_latent() + 1e-2 * rng.standard_normal((S * T, Q))
+    _, grad = prior.value_and_grad(Z)
+    h = 1e-3 * np.sqrt(sigma2)
+    num = _central_diff(lambda x: prior.value_and_grad(x)[0], Z, h=h)
+    np.testing.assert_allclose(grad, num, rtol=1e-5, atol=1e-6 * np.abs(grad).max())
+
+
+def test_translated_copies_minimise_for_given_sequence_means():
+    rng = np.random.default_rng(2)
+    S, T, Q = 4, 7, 3
+    seq = np.repeat(np.arange(S), T)
+    prior = TemplatePrior(seq, Q, sigma2=1e-3)
+    Z = rng.standard_normal((S * T, Q))
+    # the translated copy of the template with the same per-sequence mean as Z
+    R = Z[prior.index] - prior.template[None]
+    Zc = np.empty_like(Z)
+    Zc[prior.index] = prior.template[None] + R.mean(axis=1, keepdims=True)
+    v, _ = prior.value_and_grad(Z)
+    vc, gc = prior.value_and_grad(Zc)
+    assert vc < v
+    np.testing.assert_allclose(prior.deviation(Zc), 0.0, atol=1e-12)
+    # at a translated copy the gradient is constant along each sequence: no deviation
+    # from the template shape is favoured, only a weak pull (variance 1) on the offsets
+    G = gc[prior.index]
+    np.testing.assert_allclose(G - G.mean(axis=1, keepdims=True), 0.0, atol=1e-8)
+    np.testing.assert_allclose(G[:, 0], R.mean(axis=1) / (T + 1e-3), rtol=1e-9)
+    # any zero-mean perturbation of the shape raises the value by |d|^2 / (2 sigma2)
+    d = rng.standard_normal(Z.shape)
+    D = d[prior.index]
+    D -= D.mean(axis=1, keepdims=True)
+    d[prior.index] = D
+    vd, _ = prior.value_and_grad(Zc + d)
+    np.testing.assert_allclose(vd - vc, 0.5 * np.sum(d ** 2) / 1e-3, rtol=1e-9)
+    # the global minimum is the template itself (zero offsets)
+    v0, g0 = prior.value_and_grad(prior.initial_latent(spread=0.0))
+    np.testing.assert_allclose(g0, 0.0, atol=1e-12)
+    assert v0 < vc
+
+
+def test_translations_and_initial_latent():
+    S, T, Q = 5, 8, 2
+    seq = np.repeat(np.arange(S), T)
+    prior = TemplatePrior(seq, Q, sigma2=1e-3)
+    Z = prior.initial_latent(spread=2.0)
+    np.testing.assert_allclose(prior.deviation(Z), 0.0, atol=1e-12)
+    b = prior.translations(Z)
+    # offsets orthogonal to the diagonal, evenly spaced, symmetric
+    np.testing.assert_allclose(b @ np.ones(Q), 0.0, atol=1e-9)
+    direction = b[-1] / np.linalg.norm(b[-1])
+    np.testing.assert_allclose(b @ direction, np.linspace(-2, 2, S) * T / (T + 1e-3), atol=1e-9)
+    rng = np.random.default_rng(0)
+    Zj = prior.initial_latent(spread=2.0, rng=rng, jitter=0.1)
+    assert 0.05 < np.std(Zj - Z) < 0.2
+    with pytest.raises(ValueError, match='rng'):
+        prior.initial_latent(jitter=0.1)
+
+
+def test_one_dimensional_latent_space():
+    prior = TemplatePrior(np.repeat([0, 1], 4), 1)
+    Z = prior.initial_latent()
+    assert Z.shape == (8, 1)
+    np.testing.assert_allclose(prior.deviation(Z), 0.0, atol=1e-12)
+
+
+def test_unequal_lengths_point_to_resampling():
+    seq = np.array([0, 0, 0, 1, 1])
+    with pytest.raises(ValueError, match='resample_sequences'):
+        TemplatePrior(seq, 2)
+
+
+@pytest.mark.parametrize('kwargs, match', [
+    ({'sequences': None}, 'needs sequences'),
+    ({'sequences': np.zeros((4, 1), int)}, r'shape \(N,\)'),
+    ({'sequences': np.array([0, 1])}, 'at least 2'),
+    ({'latent_dim': 0}, 'latent_dim'),
+    ({'sigma2': 0.0}, 'sigma2'),
+    ({'sigma2': np.nan}, 'sigma2'),
+    ({'template': np.zeros((3, 2))}, r'template must have shape \(T, Q\) = \(4, 2\)'),
+    ({'template': np.full((4, 2), np.inf)}, 'finite'),
+])
+def test_input_checks(kwargs, match):
+    args = {'sequences': np.repeat([0, 1], 4), 'latent_dim': 2}
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=match):
+        TemplatePrior(args.pop('sequences'), args.pop('latent_dim'), **args)
+
+
+def test_wrong_latent_shape():
+    prior = TemplatePrior(np.repeat([0, 1], 4), 2)
+    with pytest.raises(ValueError, match=r'Z must have shape \(N, Q\) = \(8, 2\)'):
+        prior.value_and_grad(np.zeros((8, 3)))
