@@ -265,11 +265,581 @@ def initialise(method, Y, latent_dim, *, sequences=None, rng=None, **opts):
     return isomap(Y, latent_dim, **opts)
 
 
-def mds(Y, latent_dim, *, rng=None, **opts):
-    """GPLVM-MDS (placeholder until the Stress minimiser lands: falls back to PCA)."""
-    return pca(Y, latent_dim)
+# --------------------------------------------------------------------------------------
+# GPLVM likelihood used to select among candidate initialisations
+# --------------------------------------------------------------------------------------
+
+def gplvm_log_likelihood(Z, Y, *, kernel=None, latent_prior=True):
+    """
+    GPLVM log-likelihood of latent points ``Z`` for data ``Y`` (eq. 3.8).
+
+    ``L = -DN/2 log 2pi - D/2 log|K| - 1/2 tr(K^-1 Y Y^T)`` with the SE + bias +
+    white kernel of :mod:`latent_control.kernels`, plus (``latent_prior=True``)
+    ``sum_i log N(z_i | 0, I)``. Hyperparameters are held fixed; this is the
+    score used to pick among candidate initialisations (thesis 3.4.3).
+
+    Parameters
+    ----------
+    Z : array_like, shape (N, Q)
+        Latent points.
+    Y : array_like, shape (N, D)
+        Data (used as given: no normalisation here).
+    kernel : latent_control.kernels.KernelParams or dict, optional
+        Hyperparameters (dict keys: variance, lengthscale, bias, noise); default
+        ``KernelParams()`` (variance 1, lengthscale 1, bias 0.135, noise 0.01).
+    latent_prior : bool
+        Include the N(0, I) latent prior.
+
+    Returns
+    -------
+    float
+        Log-likelihood (nats); ``-inf`` if K is numerically singular.
+    """
+    from scipy.linalg import cho_factor, cho_solve
+
+    from latent_control.kernels import kernel_matrix
+    Z = np.asarray(Z, dtype=float)
+    Y = np.asarray(Y, dtype=float)
+    if Z.ndim != 2 or Y.ndim != 2 or Z.shape[0] != Y.shape[0]:
+        raise ValueError(f'Z (N, Q) and Y (N, D) must be 2-D with equal N, got {Z.shape} '
+                         f'and {Y.shape}')
+    params = _kernel_params(kernel)
+    n_points, dim = Y.shape
+    K = kernel_matrix(Z, params)
+    jitter = 0.0
+    for _ in range(6):
+        try:
+            factor = cho_factor(K + jitter * np.eye(n_points), lower=True)
+            break
+        except np.linalg.LinAlgError:
+            jitter = 1e-8 * np.mean(np.diag(K)) if jitter == 0.0 else 10.0 * jitter
+    else:
+        return -np.inf
+    logdet = 2.0 * np.sum(np.log(np.diag(factor[0])))
+    alpha = cho_solve(factor, Y)
+    value = (-0.5 * dim * n_points * np.log(2.0 * np.pi) - 0.5 * dim * logdet
+             - 0.5 * np.sum(Y * alpha))
+    if latent_prior:
+        value += -0.5 * np.sum(Z ** 2) - 0.5 * Z.size * np.log(2.0 * np.pi)
+    return float(value)
 
 
-def isomap(Y, latent_dim, **opts):
-    """Isomap (placeholder until the geodesic MDS lands: falls back to PCA)."""
-    return pca(Y, latent_dim)
+def _kernel_params(kernel):
+    from latent_control.kernels import KernelParams
+    if kernel is None:
+        return KernelParams()
+    if isinstance(kernel, KernelParams):
+        return kernel
+    if isinstance(kernel, dict):
+        unknown = set(kernel) - set(KernelParams.NAMES)
+        if unknown:
+            raise ValueError(f'kernel has unknown keys {sorted(unknown)}; expected a subset '
+                             f'of {KernelParams.NAMES}')
+        return KernelParams(**{k: float(v) for k, v in kernel.items()})
+    raise ValueError(f'kernel must be a KernelParams, a dict or None, got '
+                     f'{type(kernel).__name__}')
+
+
+def _make_score(Y, score, kernel, latent_prior=True):
+    if score is not None:
+        if not callable(score):
+            raise ValueError('score must be a callable Z (N, Q) -> float')
+        return score
+    params = _kernel_params(kernel)
+    return lambda Z: gplvm_log_likelihood(Z, Y, kernel=params, latent_prior=latent_prior)
+
+
+# --------------------------------------------------------------------------------------
+# GPLVM-MDS (thesis 3.1.3-3.2.1)
+# --------------------------------------------------------------------------------------
+
+def mds_dissimilarities(Y, *, lengthscale=1.0):
+    """
+    Latent-space distances implied by the data under the SE kernel (eq. 3.13-3.14).
+
+    ``S_N = Y Y^T / D``; correlations ``r_ij = s_ij / sqrt(s_ii s_jj)``;
+    ``d_ij = sqrt(-2 l^2 log r_ij)`` where ``r_ij > 0`` and missing (weight 0)
+    where ``r_ij <= 0`` (the SE kernel has no distance for them, 3.1.3). Rows with
+    ``s_ii = 0`` (a posture exactly at the data mean) have no correlations: all
+    their entries are missing.
+
+    Parameters
+    ----------
+    Y : array_like, shape (N, D)
+        Data, used as given (the GPLVM's normalised data).
+    lengthscale : float
+        SE lengthscale ``l`` the distances are expressed in. GPLVM-MDS assumes the
+        kernel with variance 1 and no noise, so the configuration it returns has
+        the scale that matches this lengthscale (the true one in the thesis's
+        synthetic experiments, the GPLVM's initial ``l = 1`` on motion data).
+
+    Returns
+    -------
+    d : ndarray, shape (N, N)
+        Target distances (0 where missing and on the diagonal).
+    w : ndarray, shape (N, N)
+        Weights: 1 observed, 0 missing; zero diagonal.
+    """
+    Y = np.asarray(Y, dtype=float)
+    if Y.ndim != 2 or Y.shape[0] < 2:
+        raise ValueError(f'Y must be a 2-D array (N, D) with N >= 2, got shape {Y.shape}')
+    if not np.all(np.isfinite(Y)):
+        raise ValueError('Y must contain only finite values (no NaN or inf)')
+    if not (np.isfinite(lengthscale) and lengthscale > 0):
+        raise ValueError(f'lengthscale must be a positive float, got {lengthscale!r}')
+    n_points, dim = Y.shape
+    S = Y @ Y.T / dim
+    s = np.diag(S).copy()
+    ok = s > 1e-12 * max(float(s.max()), np.finfo(float).tiny)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        r = S / np.sqrt(np.outer(s, s))
+    r[~(ok[:, None] & ok[None, :])] = 0.0
+    np.minimum(r, 1.0, out=r)
+    w = (r > 0).astype(float)
+    np.fill_diagonal(w, 0.0)
+    d = np.zeros_like(S)
+    mask = w > 0
+    d[mask] = np.sqrt(np.maximum(-2.0 * lengthscale ** 2 * np.log(r[mask]), 0.0))
+    return d, w
+
+
+def stress(Z, d, w):
+    """
+    Weighted Stress of a configuration (thesis eq. 3.15).
+
+    ``Stress = sqrt( sum_ij w_ij (d_ij - |z_i - z_j|)^2 / sum_ij w_ij d_ij^2 )``.
+
+    Parameters
+    ----------
+    Z : array_like, shape (N, Q) or (R, N, Q)
+        One configuration or a stack of R.
+    d, w : array_like, shape (N, N)
+        Target distances and weights (symmetric, zero diagonal).
+
+    Returns
+    -------
+    float or ndarray, shape (R,)
+    """
+    value, _ = stress_squared_and_grad(Z, d, w)
+    return np.sqrt(value)
+
+
+def stress_squared_and_grad(Z, d, w):
+    """
+    Squared Stress and its gradient with respect to the latent points.
+
+    ``E = sum_{i<j} w_ij (d_ij - e_ij)^2 / sum_{i<j} w_ij d_ij^2`` with
+    ``e_ij = |z_i - z_j|``, and
+    ``dE/dz_i = 2 / den * sum_j w_ij (1 - d_ij / e_ij) (z_i - z_j)``
+    (coincident points contribute 0, a subgradient).
+
+    Parameters
+    ----------
+    Z : array_like, shape (N, Q) or (R, N, Q)
+        Configuration(s); a stack is evaluated as R independent problems.
+    d, w : array_like, shape (N, N)
+        Target distances and weights (symmetric, zero diagonal).
+
+    Returns
+    -------
+    E : float or ndarray, shape (R,)
+        Squared Stress per configuration.
+    G : ndarray, same shape as Z
+        Gradient of E.
+    """
+    Z = np.asarray(Z, dtype=float)
+    single = Z.ndim == 2
+    if single:
+        Z = Z[None]
+    if Z.ndim != 3:
+        raise ValueError(f'Z must have shape (N, Q) or (R, N, Q), got {Z.shape}')
+    d = np.asarray(d, dtype=float)
+    w = np.asarray(w, dtype=float)
+    n_points = Z.shape[1]
+    if d.shape != (n_points, n_points) or w.shape != (n_points, n_points):
+        raise ValueError(f'd and w must have shape ({n_points}, {n_points}), got {d.shape} '
+                         f'and {w.shape}')
+    den = 0.5 * np.sum(w * d ** 2)
+    if den <= 0:
+        raise ValueError('no observed positive distance (sum of w * d^2 is 0)')
+    sq = np.einsum('rnq,rnq->rn', Z, Z)
+    e2 = sq[:, :, None] + sq[:, None, :] - 2.0 * np.matmul(Z, np.swapaxes(Z, 1, 2))
+    np.maximum(e2, 0.0, out=e2)
+    e = np.sqrt(e2)
+    resid = d - e
+    E = 0.5 * np.einsum('ij,rij->r', w, resid ** 2) / den
+    with np.errstate(divide='ignore', invalid='ignore'):
+        ratio = np.where(e > 1e-12, d / e, 0.0)
+    A = w * (1.0 - ratio)
+    G = (2.0 / den) * (A.sum(axis=2)[:, :, None] * Z - np.matmul(A, Z))
+    if single:
+        return float(E[0]), G[0]
+    return E, G
+
+
+def _minimise_stress(Z0, d, w, max_iter, tol):
+    """L-BFGS-B on the sum of the squared Stresses of a stack (R, N, Q)."""
+    from scipy.optimize import minimize
+    shape = Z0.shape
+
+    def fun(x):
+        E, G = stress_squared_and_grad(x.reshape(shape), d, w)
+        return float(np.sum(E)), G.ravel()
+
+    res = minimize(fun, Z0.ravel(), jac=True, method='L-BFGS-B',
+                   options={'maxiter': int(max_iter), 'ftol': tol * shape[0],
+                            'gtol': 1e-10, 'maxcor': 20})
+    Z = res.x.reshape(shape)
+    E, _ = stress_squared_and_grad(Z, d, w)
+    return Z, E, int(res.nit)
+
+
+def stress_mds(d, w, latent_dim, *, rng=None, n_starts=20, max_iter=500, tol=1e-10):
+    """
+    Minimise the weighted Stress (eq. 3.15) from ``n_starts`` random starts.
+
+    Starts are N(0, sigma^2 I) with ``sigma^2`` = mean observed ``d^2`` / (2 Q), so
+    their spread matches the target distances. All starts are stacked into one
+    L-BFGS-B problem (sum of the independent squared Stresses, analytic
+    gradient), in chunks of at most 4e6 / N^2 starts to bound memory. Points
+    without any observed distance are put at the centroid of the others; every
+    result is centred.
+
+    Parameters
+    ----------
+    d, w : array_like, shape (N, N)
+        Target distances and weights (symmetric, zero diagonal, weight 0 =
+        missing).
+    latent_dim : int
+        Q.
+    rng : numpy.random.Generator or int or None
+        Random source (``None`` means seed 0).
+    n_starts : int
+        R.
+    max_iter : int
+        L-BFGS-B iterations per chunk.
+    tol : float
+        Relative tolerance on the squared Stress.
+
+    Returns
+    -------
+    Zs : ndarray, shape (R, N, Q)
+        Optimised configurations.
+    stresses : ndarray, shape (R,)
+        Their Stress values.
+    iterations : list of int
+        L-BFGS-B iterations per chunk.
+    """
+    rng = _as_rng(rng)
+    d = np.asarray(d, dtype=float)
+    w = np.asarray(w, dtype=float)
+    n_points = d.shape[0]
+    if d.ndim != 2 or d.shape != (n_points, n_points) or w.shape != d.shape:
+        raise ValueError(f'd and w must be square (N, N) arrays of one shape, got {d.shape} '
+                         f'and {w.shape}')
+    if not (np.all(np.isfinite(d)) and np.all(np.isfinite(w))) or np.any(w < 0):
+        raise ValueError('d and w must be finite and w non-negative')
+    if isinstance(latent_dim, bool) or not isinstance(latent_dim, numbers.Integral) \
+            or latent_dim < 1:
+        raise ValueError(f'latent_dim must be a positive int, got {latent_dim!r}')
+    if isinstance(n_starts, bool) or not isinstance(n_starts, numbers.Integral) \
+            or n_starts < 1:
+        raise ValueError(f'n_starts must be a positive int, got {n_starts!r}')
+    if isinstance(max_iter, bool) or not isinstance(max_iter, numbers.Integral) \
+            or max_iter < 1:
+        raise ValueError(f'max_iter must be a positive int, got {max_iter!r}')
+    d = 0.5 * (d + d.T)
+    w = 0.5 * (w + w.T)
+    np.fill_diagonal(w, 0.0)
+    observed = w > 0
+    if not np.any(observed & (d > 0)):
+        raise ValueError('no observed positive distance (all w * d are 0)')
+    sigma = np.sqrt(max(float(np.mean(d[observed] ** 2)), 1e-12) / (2.0 * latent_dim))
+    starts = sigma * rng.standard_normal((int(n_starts), n_points, int(latent_dim)))
+    chunk = max(1, int(4e6 // (n_points * n_points)))
+    Zs, Es, iters = [], [], []
+    for lo in range(0, starts.shape[0], chunk):
+        Z, E, nit = _minimise_stress(starts[lo:lo + chunk], d, w, max_iter, tol)
+        Zs.append(Z)
+        Es.append(E)
+        iters.append(nit)
+    Zs = np.concatenate(Zs)
+    stresses = np.sqrt(np.concatenate(Es))
+    isolated = ~np.any(observed, axis=1)
+    if np.any(isolated) and not np.all(isolated):
+        centroid = Zs[:, ~isolated].mean(axis=1)
+        Zs[:, isolated] = centroid[:, None, :]
+    Zs = Zs - Zs.mean(axis=1, keepdims=True)
+    return Zs, stresses, iters
+
+
+def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, n_starts=20, max_iter=500,
+        tol=1e-10, select='stress', score=None, kernel=None, latent_prior=True,
+        return_info=False):
+    """
+    GPLVM-MDS: weighted-Stress MDS of the SE-kernel distances (thesis 3.1.3-3.2.1).
+
+    The dissimilarities come from :func:`mds_dissimilarities` (correlations of
+    ``Y Y^T / D``, ``d^2 = -2 l^2 log r``, non-positive correlations missing). The
+    weighted Stress (eq. 3.15) is minimised with its analytic gradient by
+    scipy's L-BFGS-B from ``n_starts`` random configurations, all stacked into one
+    problem (the R objectives are independent, so their sum is minimised; the
+    stack is split into chunks to bound memory for large N). Of the R results the
+    one with the lowest Stress (``select='stress'``, thesis 3.2.1) or the highest
+    GPLVM log-likelihood (``select='likelihood'``, thesis 3.4.3) is returned,
+    centred.
+
+    Parameters
+    ----------
+    Y : array_like, shape (N, D)
+        Normalised data.
+    latent_dim : int
+        Q.
+    rng : numpy.random.Generator or int or None
+        Random source of the starts (``None`` means seed 0).
+    lengthscale : float
+        SE lengthscale that sets the scale of the distances (default 1, the
+        GPLVM's initial lengthscale; use the true one for synthetic data).
+    n_starts : int
+        R, number of random starts. The thesis used 100-200; on N = 100 synthetic
+        data 20 starts gave the same Procrustes errors at a tenth of the cost.
+    max_iter : int
+        L-BFGS-B iterations per chunk of starts.
+    tol : float
+        Relative tolerance on the (summed) squared Stress.
+    select : {'stress', 'likelihood'}
+        How the best start is chosen.
+    score : callable, optional
+        ``score(Z) -> float`` (larger is better) replacing the built-in likelihood
+        when ``select='likelihood'``.
+    kernel : KernelParams or dict, optional
+        Hyperparameters of the built-in likelihood (default ``KernelParams()``).
+    latent_prior : bool
+        Include the N(0, I) latent prior in the built-in likelihood.
+    return_info : bool
+        Also return a dict (stress of every start, missing fraction, iterations).
+
+    Returns
+    -------
+    Z : ndarray, shape (N, Q)
+    info : dict
+        Only with ``return_info=True``.
+    """
+    Y, latent_dim = _check_data(Y, latent_dim)
+    rng = _as_rng(rng)
+    if isinstance(n_starts, bool) or not isinstance(n_starts, numbers.Integral) \
+            or n_starts < 1:
+        raise ValueError(f'n_starts must be a positive int, got {n_starts!r}')
+    if select not in ('stress', 'likelihood'):
+        raise ValueError(f"select must be 'stress' or 'likelihood', got {select!r}")
+    d, w = mds_dissimilarities(Y, lengthscale=lengthscale)
+    n_points = Y.shape[0]
+    if not np.any(w):
+        raise ValueError('Y has no positive correlations between postures: GPLVM-MDS has '
+                         'no distances to work with')
+    Zs, stresses, iters = stress_mds(d, w, latent_dim, rng=rng, n_starts=n_starts,
+                                     max_iter=max_iter, tol=tol)
+    scores = None
+    if select == 'stress':
+        best = int(np.argmin(stresses))
+    else:
+        scorer = _make_score(Y, score, kernel, latent_prior)
+        scores = np.array([scorer(Z) for Z in Zs])
+        best = int(np.nanargmax(scores))
+    Z = Zs[best]
+    if not return_info:
+        return Z
+    info = {
+        'stress': float(stresses[best]),
+        'stresses': stresses.tolist(),
+        'missing_fraction': float(1.0 - w.sum() / (n_points * (n_points - 1))),
+        'iterations': iters,
+        'best_start': best,
+        'scores': None if scores is None else scores.tolist(),
+    }
+    return Z, info
+
+
+# --------------------------------------------------------------------------------------
+# Isomap (Tenenbaum et al. 2000; thesis 3.4.3)
+# --------------------------------------------------------------------------------------
+
+DEFAULT_NEIGHBOURS = (4, 5, 6, 8, 10, 12, 15, 20, 25, 30)
+
+
+def geodesic_distances(Y, n_neighbors):
+    """
+    Shortest-path distances over the symmetric k-nearest-neighbour graph.
+
+    Edges join each posture to its ``n_neighbors`` nearest neighbours (Euclidean,
+    via ``scipy.spatial.cKDTree``), in both directions. A disconnected graph is
+    joined by repeatedly adding, for every component but the largest, the
+    shortest edge to a point outside it, so all distances are finite.
+
+    Parameters
+    ----------
+    Y : array_like, shape (N, D)
+    n_neighbors : int
+        k, 1 <= k < N.
+
+    Returns
+    -------
+    G : ndarray, shape (N, N)
+        Geodesic distances (symmetric, zero diagonal).
+    n_components : int
+        Number of connected components of the kNN graph before joining.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components, shortest_path
+    from scipy.spatial import cKDTree
+    Y = np.asarray(Y, dtype=float)
+    n_points = Y.shape[0]
+    if isinstance(n_neighbors, bool) or not isinstance(n_neighbors, numbers.Integral) \
+            or not 1 <= n_neighbors < n_points:
+        raise ValueError(f'n_neighbors must be an int in [1, N - 1] = [1, {n_points - 1}], '
+                         f'got {n_neighbors!r}')
+    tree = cKDTree(Y)
+    dist, idx = tree.query(Y, k=int(n_neighbors) + 1)
+    rows = np.repeat(np.arange(n_points), n_neighbors + 1)
+    cols = idx.ravel()
+    vals = dist.ravel()
+    keep = rows != cols
+    rows, cols, vals = rows[keep], cols[keep], vals[keep]
+    tiny = 1e-12 * max(float(np.max(dist)), 1.0)
+    vals = np.maximum(vals, tiny)  # explicit zeros would be read as missing edges
+    graph = coo_matrix((vals, (rows, cols)), shape=(n_points, n_points)).tocsr()
+    graph = graph.maximum(graph.T)
+    n_comp, labels = connected_components(graph, directed=False)
+    first = n_comp
+    while n_comp > 1:
+        sizes = np.bincount(labels)
+        extra_r, extra_c, extra_v = [], [], []
+        for comp in range(n_comp):
+            if comp == int(np.argmax(sizes)):
+                continue
+            inside = np.flatnonzero(labels == comp)
+            outside = np.flatnonzero(labels != comp)
+            dd, jj = cKDTree(Y[outside]).query(Y[inside], k=1)
+            m = int(np.argmin(dd))
+            extra_r.append(inside[m])
+            extra_c.append(outside[jj[m]])
+            extra_v.append(max(float(dd[m]), tiny))
+        add = coo_matrix((extra_v + extra_v, (extra_r + extra_c, extra_c + extra_r)),
+                         shape=(n_points, n_points)).tocsr()
+        graph = graph.maximum(add)
+        n_comp, labels = connected_components(graph, directed=False)
+    G = shortest_path(graph, method='D', directed=False)
+    return G, first
+
+
+def classical_mds(D2, latent_dim):
+    """
+    Classical scaling of squared distances (thesis eq. 3.1-3.2).
+
+    Parameters
+    ----------
+    D2 : array_like, shape (N, N)
+        Squared distances.
+    latent_dim : int
+        Q.
+
+    Returns
+    -------
+    Z : ndarray, shape (N, Q)
+        ``V Gamma^(1/2)`` for the Q largest eigenvalues of ``B = -1/2 H D2 H``
+        (negative eigenvalues clipped to 0); eigenvector signs fixed so their
+        largest-magnitude entry is positive.
+    """
+    from scipy.linalg import eigh
+    D2 = np.asarray(D2, dtype=float)
+    n_points = D2.shape[0]
+    if D2.shape != (n_points, n_points):
+        raise ValueError(f'D2 must be square (N, N), got {D2.shape}')
+    A = -0.5 * D2
+    B = A - A.mean(axis=0)[None, :] - A.mean(axis=1)[:, None] + A.mean()
+    B = 0.5 * (B + B.T)
+    evals, evecs = eigh(B, subset_by_index=(n_points - latent_dim, n_points - 1))
+    evals, evecs = evals[::-1], evecs[:, ::-1]
+    idx = np.argmax(np.abs(evecs), axis=0)
+    signs = np.sign(evecs[idx, np.arange(latent_dim)])
+    signs[signs == 0] = 1.0
+    return evecs * signs * np.sqrt(np.maximum(evals, 0.0))
+
+
+def isomap(Y, latent_dim, *, n_neighbors=None, scale='unit', score=None, kernel=None,
+           latent_prior=True, return_info=False):
+    """
+    Isomap: classical MDS of kNN-graph geodesics, k chosen by GPLVM likelihood.
+
+    For every candidate neighbourhood size k the geodesic distances
+    (:func:`geodesic_distances`) are embedded by :func:`classical_mds`, scaled
+    (``scale``) and scored with the GPLVM log-likelihood at the initial
+    hyperparameters (:func:`gplvm_log_likelihood`, or ``score``); the highest
+    score wins (thesis 3.4.3 tried k = 1..50 the same way).
+
+    Parameters
+    ----------
+    Y : array_like, shape (N, D)
+        Normalised data.
+    latent_dim : int
+        Q.
+    n_neighbors : int or sequence of int, optional
+        One k (no selection) or the candidates; default
+        ``DEFAULT_NEIGHBOURS`` = (4, 5, 6, 8, 10, 12, 15, 20, 25, 30), clipped to
+        k < N.
+    scale : {'unit', None}
+        'unit': one isotropic factor so the root-mean-square per latent dimension
+        is 1 (matching the N(0, I) prior and l = 1); None: geodesic units of Y.
+    score : callable, optional
+        ``score(Z) -> float`` (larger is better) replacing the built-in likelihood.
+    kernel : KernelParams or dict, optional
+        Hyperparameters of the built-in likelihood (default ``KernelParams()``).
+    latent_prior : bool
+        Include the N(0, I) latent prior in the built-in likelihood.
+    return_info : bool
+        Also return a dict (chosen k, score per k, components per k).
+
+    Returns
+    -------
+    Z : ndarray, shape (N, Q)
+    info : dict
+        Only with ``return_info=True``.
+    """
+    Y, latent_dim = _check_data(Y, latent_dim)
+    n_points = Y.shape[0]
+    if scale not in ('unit', None):
+        raise ValueError(f"scale must be 'unit' or None, got {scale!r}")
+    if n_neighbors is None:
+        candidates = [k for k in DEFAULT_NEIGHBOURS if k < n_points] or [n_points - 1]
+    elif isinstance(n_neighbors, numbers.Integral) and not isinstance(n_neighbors, bool):
+        candidates = [int(n_neighbors)]
+    else:
+        try:
+            candidates = [int(k) for k in n_neighbors]
+        except TypeError:
+            raise ValueError(f'n_neighbors must be an int or a sequence of ints, got '
+                             f'{n_neighbors!r}') from None
+        if not candidates:
+            raise ValueError('n_neighbors must not be empty')
+    for k in candidates:
+        if not 1 <= k < n_points:
+            raise ValueError(f'n_neighbors values must lie in [1, N - 1] = '
+                             f'[1, {n_points - 1}], got {k}')
+    scorer = _make_score(Y, score, kernel, latent_prior) if len(candidates) > 1 else None
+    best = None
+    record = []
+    for k in candidates:
+        G, n_comp = geodesic_distances(Y, k)
+        Z = classical_mds(G ** 2, latent_dim)
+        if scale == 'unit':
+            rms = np.sqrt(np.mean(Z ** 2))
+            if rms > 0:
+                Z = Z / rms
+        value = scorer(Z) if scorer is not None else 0.0
+        record.append({'k': k, 'score': float(value), 'components': int(n_comp)})
+        if best is None or value > best[0]:
+            best = (value, k, Z)
+    Z = best[2]
+    if not return_info:
+        return Z
+    return Z, {'n_neighbors': best[1], 'candidates': record}
