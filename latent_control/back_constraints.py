@@ -115,12 +115,12 @@ class BackConstraint:
 
     @property
     def n_rows(self):
-        """Number of training points N."""
+        """Return the number of training points N."""
         return self.Yn.shape[0]
 
     @property
     def n_params(self):
-        """Length of the parameter vector theta."""
+        """Return the length of the parameter vector theta."""
         return (self.n_rows + self.bias) * self.latent_dim
 
     def _unpack(self, theta):

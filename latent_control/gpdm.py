@@ -139,7 +139,7 @@ class GPDMPrior:
 
     @property
     def n_transitions(self):
-        """Number of transitions M."""
+        """Return the number of transitions M."""
         return self.src.size
 
     def _check(self, Z):

@@ -141,7 +141,7 @@ class TemplatePrior:
 
     @property
     def n_sequences(self):
-        """Number of sequences S."""
+        """Return the number of sequences S."""
         return self.index.shape[0]
 
     def _residuals(self, Z):
