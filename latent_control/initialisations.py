@@ -243,7 +243,10 @@ def initialise(method, Y, latent_dim, *, sequences=None, rng=None, **opts):
     rng : numpy.random.Generator or int or None
         Random source for 'random' and 'mds' (``None`` means seed 0).
     **opts
-        Method-specific keyword options.
+        Method-specific keyword options. An option named after a method with a
+        dict value (e.g. ``mds={'n_starts': 50}, isomap={'n_neighbors': 8}``)
+        applies to that method only and is ignored by the others, so one options
+        dict can serve several methods (the GPLVM's ``init='best'``).
 
     Returns
     -------
@@ -252,6 +255,12 @@ def initialise(method, Y, latent_dim, *, sequences=None, rng=None, **opts):
     """
     if not isinstance(method, str) or method not in METHODS:
         raise ValueError(f'method must be one of {METHODS}, got {method!r}')
+    per_method = {m: opts.pop(m) for m in METHODS if m in opts}
+    for m, value in per_method.items():
+        if not isinstance(value, dict):
+            raise ValueError(f'option {m!r} must be a dict of options for that method, got '
+                             f'{type(value).__name__}')
+    opts.update(per_method.get(method, {}))
     Y, latent_dim = _check_data(Y, latent_dim)
     _check_sequences(sequences, Y.shape[0])
     if method == 'pca':

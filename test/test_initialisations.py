@@ -369,3 +369,63 @@ def test_isomap_rejects_bad_neighbours(k):
     Y = _rng(22).standard_normal((10, 3))
     with pytest.raises(ValueError, match='n_neighbors'):
         ini.isomap(Y, 2, n_neighbors=k)
+
+
+def test_initialise_per_method_options():
+    rng = _rng(23)
+    Y = _exact_data(rng.standard_normal((20, 2)), 1.0)
+    opts = {'mds': {'n_starts': 2}, 'isomap': {'n_neighbors': 5}, 'random': {'scale': 0.1}}
+    for method in ('pca', 'mds', 'isomap', 'random'):
+        Z = ini.initialise(method, Y, 2, rng=1, **opts)
+        assert Z.shape == (20, 2)
+    assert np.all(np.abs(ini.initialise('random', Y, 2, rng=1, **opts)) < 1.0)
+    np.testing.assert_array_equal(ini.initialise('isomap', Y, 2, **opts),
+                                  ini.isomap(Y, 2, n_neighbors=5))
+    with pytest.raises(ValueError, match='mds'):
+        ini.initialise('pca', Y, 2, mds=3)
+
+
+# ---------------------------------------------------------------------------- Procrustes
+
+def test_procrustes_invariances_and_scipy_agreement():
+    from scipy.spatial import procrustes as scipy_procrustes
+
+    from latent_control.procrustes import procrustes_align
+    rng = _rng(24)
+    X = rng.standard_normal((30, 2))
+    theta = 0.7
+    R = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+    Y = 3.0 * X @ R @ np.diag([1.0, -1.0]) + 5.0      # rotate, reflect, scale, shift
+    aligned, err = procrustes_align(X, Y)
+    assert err < 1e-20
+    np.testing.assert_allclose(aligned, X, atol=1e-12)
+    noisy = X + 0.2 * rng.standard_normal(X.shape)
+    assert procrustes_error(X, noisy) == pytest.approx(scipy_procrustes(X, noisy)[2],
+                                                       rel=1e-10)
+    # by definition: residual SSE over the centred reference's sum of squares
+    aligned, err = procrustes_align(X, noisy)
+    assert err == pytest.approx(np.sum((aligned - X) ** 2) / np.sum((X - X.mean(0)) ** 2))
+    assert procrustes_error(X, rng.standard_normal((30, 2))) > 0.5
+
+
+def test_procrustes_options_and_padding():
+    rng = _rng(25)
+    X = rng.standard_normal((20, 2))
+    mirrored = X * np.array([1.0, -1.0])
+    assert procrustes_error(X, mirrored) < 1e-20
+    assert procrustes_error(X, mirrored, reflection=False) > 0.1
+    assert procrustes_error(X, 2.0 * X, scaling=False) > 0.5
+    padded = np.column_stack([X[:, 0], np.zeros(20)])
+    assert procrustes_error(X, X[:, :1]) == pytest.approx(procrustes_error(X, padded))
+    assert 0.0 < procrustes_error(X, X[:, :1]) < 1.0
+
+
+@pytest.mark.parametrize('ref, other, match', [
+    (np.ones(5), np.ones((5, 2)), 'reference'),
+    (np.ones((5, 2)), np.ones((4, 2)), 'other'),
+    (np.ones((5, 2)), np.ones((5, 2)), 'all points equal'),
+    (np.full((5, 2), np.nan), np.ones((5, 2)), 'finite'),
+])
+def test_procrustes_rejects_bad_input(ref, other, match):
+    with pytest.raises(ValueError, match=match):
+        procrustes_error(ref, other)
