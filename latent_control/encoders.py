@@ -1,0 +1,489 @@
+"""
+Out-of-sample encoders: data space -> latent space (thesis ch. 5.3.1).
+
+All encoders work on *normalised* postures (the GPLVM normalises before it calls
+them) and return latent points (M, Q). :meth:`latent_control.gplvm.GPLVM.encode`
+builds them lazily and caches them; ``GPLVM.save`` stores their state.
+
+``GPEncoder`` (method ``'gp'``, 5.3.1.2)
+    GP regression from normalised Y (N, D) to Z (N, Q): one SE + bias + white kernel
+    shared by the Q outputs, hyperparameters fitted by maximum marginal likelihood
+    (:func:`latent_control.gplvm.gp_neg_log_likelihood`, L-BFGS-B).
+    ``encode`` is ``k(y, Y) K^-1 Z``: continuous, decays to the latent mean away from
+    the data.
+``MLEncoder`` (method ``'ml'``, 5.3.1.4)
+    Minimises eq. 5.4, ``|y* - mu(z*)|^2 / (2 sigma^2(z*))``, over z* starting at the
+    latent point of the nearest training posture (``scipy.spatial.cKDTree``), with
+    the predictive-variance term left out of the gradient as the thesis prescribes.
+    With sigma^2 frozen the step is a weighted least-squares step, so we run batched
+    Levenberg-Marquardt on the residual ``y* - mu(z*)`` for all points at once
+    (independent Q x Q systems). ``n_starts`` > 1 also starts from the next-nearest
+    training postures and keeps the smallest residual. After ``encode`` the
+    attribute ``last_residual_`` (M,) holds ``|y* - mu(z*)|^2 / D`` and
+    ``last_objective_`` (M,) the eq. 5.4 value.
+``LLEncoder`` (method ``'ll'``, 5.3.1.1)
+    LLE-style reconstruction weights of the k = 8 nearest training postures
+    (sum-to-one, regularised local Gram matrix), applied to their latent points.
+``make_bootstrap_encoder`` (method ``'gp+ml'``, 5.3.4)
+    A ``GPEncoder`` trained on the data plus random latent samples that ``ml``
+    reconstructs well and noisy training postures with their ``ml`` latent points
+    (100 + 100 by default).
+``BackConstraintEncoder`` (method ``'bc'``, 5.3.1.3)
+    Delegates to the back-constraint object of a BC-GPLVM.
+
+``make_encoder(method, model, rng=None, **options)`` and
+``encoder_from_state(method, model, header, arrays)`` are the factory functions the
+GPLVM uses; every encoder has ``encode(Yn) -> (M, Q)`` and ``state() -> (header,
+arrays)``.
+"""
+
+import numpy as np
+from scipy.optimize import minimize
+from scipy.spatial import cKDTree
+
+from latent_control.gplvm import gp_neg_log_likelihood, cholesky_inverse
+from latent_control.kernels import KernelParams, kernel_matrix, sq_dist
+
+__all__ = ['GPEncoder', 'MLEncoder', 'LLEncoder', 'BackConstraintEncoder',
+           'make_bootstrap_encoder', 'make_encoder', 'encoder_from_state']
+
+
+def _as_batch(Y, D, name='Yn'):
+    Y = np.asarray(Y, dtype=float)
+    if Y.ndim == 1:
+        Y = Y[None, :]
+    if Y.ndim != 2 or Y.shape[1] != D:
+        raise ValueError(f'{name} must have shape (D,) or (M, D) with D = {D}, got '
+                         f'{np.shape(Y)}')
+    return Y
+
+
+class GPEncoder:
+    """
+    GP regression encoder ``z(y) = k(y, X) K^-1 Z`` (method ``'gp'``).
+
+    Parameters
+    ----------
+    X : array (N, D)
+        Normalised training postures.
+    Z : array (N, Q)
+        Their latent points.
+    kernel : KernelParams, optional
+        Initial (or, with ``fit_hyperparameters=False``, final) hyperparameters.
+        Default: variance = mean latent variance, lengthscale = median pairwise
+        distance of X, bias 0.1, noise 1e-3 * variance.
+    fit_hyperparameters : bool
+        Maximise the marginal likelihood over the log-hyperparameters (default True).
+    max_iter : int
+        L-BFGS-B iterations for the hyperparameters.
+    """
+
+    def __init__(self, X, Z, *, kernel=None, fit_hyperparameters=True, max_iter=200,
+                 _alpha=None):
+        self.X = np.asarray(X, dtype=float)
+        self.Z = np.asarray(Z, dtype=float)
+        if self.X.ndim != 2 or self.Z.ndim != 2 or len(self.X) != len(self.Z):
+            raise ValueError(f'X (N, D) and Z (N, Q) need matching N, got {self.X.shape} and '
+                             f'{self.Z.shape}')
+        if kernel is None:
+            var = max(float(np.mean(np.var(self.Z, axis=0))), 1e-6)
+            d = np.sqrt(sq_dist(self.X))
+            ell = float(np.median(d[np.triu_indices(len(d), 1)])) if len(d) > 1 else 1.0
+            kernel = KernelParams(var, max(ell, 1e-3), 0.1, 1e-3 * var)
+        self.kernel = kernel
+        if _alpha is not None:
+            self.alpha = np.asarray(_alpha, dtype=float)
+        else:
+            if fit_hyperparameters:
+                self.kernel = self._fit(kernel, max_iter)
+            K = kernel_matrix(self.X, self.kernel)
+            _, Kinv, _, _ = cholesky_inverse(K)
+            self.alpha = Kinv @ self.Z
+        self._prepare()
+
+    def _fit(self, kernel, max_iter):
+        X, Z = self.X, self.Z
+
+        def fun(theta):
+            try:
+                nll, _, dlog, _ = gp_neg_log_likelihood(X, KernelParams.from_log(theta), Z)
+            except np.linalg.LinAlgError:
+                return 1e300, np.zeros(4)
+            return nll, dlog
+
+        bounds = [(-15, 15), (-10, 10), (-25, 10), (np.log(1e-10), 10)]
+        res = minimize(fun, kernel.to_log(), jac=True, method='L-BFGS-B', bounds=bounds,
+                       options={'maxiter': int(max_iter)})
+        return KernelParams.from_log(res.x)
+
+    def _prepare(self):
+        p = self.kernel
+        self._Xsq = np.einsum('ij,ij->i', self.X, self.X)
+        self._c = -0.5 / p.lengthscale ** 2
+        self._alpha_v = self.alpha * p.variance
+        self._bias_term = p.bias * self.alpha.sum(axis=0)
+        self._Xt = np.ascontiguousarray(self.X.T)
+
+    def encode(self, Yn):
+        """
+        Encode normalised postures.
+
+        Parameters
+        ----------
+        Yn : array (D,) or (M, D)
+
+        Returns
+        -------
+        Z : array (M, Q)
+        """
+        Yn = _as_batch(Yn, self.X.shape[1])
+        d2 = Yn @ self._Xt
+        d2 *= -2.0
+        d2 += self._Xsq
+        d2 += np.einsum('ij,ij->i', Yn, Yn)[:, None]
+        np.maximum(d2, 0.0, out=d2)
+        d2 *= self._c
+        np.exp(d2, out=d2)
+        out = d2 @ self._alpha_v
+        out += self._bias_term
+        return out
+
+    def state(self):
+        """Return (JSON header, arrays) that ``from_state`` restores exactly."""
+        return ({'type': 'GPEncoder', 'kernel': self.kernel.as_dict()},
+                {'X': self.X, 'Z': self.Z, 'alpha': self.alpha})
+
+    @classmethod
+    def from_state(cls, header, arrays):
+        """Rebuild from ``state()`` output without refitting."""
+        return cls(arrays['X'], arrays['Z'], kernel=KernelParams(**header['kernel']),
+                   _alpha=arrays['alpha'])
+
+
+class MLEncoder:
+    """
+    Maximum-likelihood encoder (method ``'ml'``), batched Levenberg-Marquardt.
+
+    Parameters
+    ----------
+    Z : array (N, Q)
+        Training latent points.
+    Yn : array (N, D)
+        Normalised training postures.
+    alpha : array (N, D)
+        ``K^-1 Yn`` of the GPLVM.
+    Kinv : array (N, N)
+        ``K^-1`` of the GPLVM (for the reported eq. 5.4 objective).
+    kernel : KernelParams
+        GPLVM hyperparameters.
+    max_iter : int
+        Maximum LM iterations (default 60).
+    tol : float
+        Stop a point when its step is below ``tol * (1 + |z|)`` or its residual
+        decrease is below ``tol`` relative (default 1e-10).
+    n_starts : int
+        Number of nearest training postures used as starting points (default 1, the
+        thesis method).
+    """
+
+    def __init__(self, Z, Yn, alpha, Kinv, kernel, *, max_iter=60, tol=1e-10, n_starts=1):
+        self.Z = np.asarray(Z, dtype=float)
+        self.Yn = np.asarray(Yn, dtype=float)
+        self.alpha = np.asarray(alpha, dtype=float)
+        self.Kinv = np.asarray(Kinv, dtype=float)
+        self.kernel = kernel
+        self.max_iter = int(max_iter)
+        self.tol = float(tol)
+        self.n_starts = int(n_starts)
+        if self.n_starts < 1:
+            raise ValueError(f'n_starts must be >= 1, got {n_starts}')
+        N, Q = self.Z.shape
+        D = self.Yn.shape[1]
+        self._tree = cKDTree(self.Yn)
+        self._Zsq = np.einsum('ij,ij->i', self.Z, self.Z)
+        self._il2 = 1.0 / kernel.lengthscale ** 2
+        # kse @ [alpha | alpha_d * Z_q] gives mu and the Jacobian's second term at once.
+        AZ = (self.alpha[:, :, None] * self.Z[:, None, :]).reshape(N, D * Q)
+        self._W = np.ascontiguousarray(np.hstack([self.alpha, AZ]) * kernel.variance)
+        self._mu_bias = kernel.bias * self.alpha.sum(axis=0)
+        self._Zt = np.ascontiguousarray(self.Z.T)
+        self.last_residual_ = None
+        self.last_objective_ = None
+
+    def _mean_jac(self, Zc):
+        """Normalised predictive mean (M, D) and its Jacobian (M, D, Q) at Zc (M, Q)."""
+        M, Q = Zc.shape
+        D = self.Yn.shape[1]
+        d2 = Zc @ self._Zt
+        d2 *= -2.0
+        d2 += self._Zsq
+        d2 += np.einsum('ij,ij->i', Zc, Zc)[:, None]
+        np.maximum(d2, 0.0, out=d2)
+        d2 *= -0.5 * self._il2
+        np.exp(d2, out=d2)
+        P = d2 @ self._W
+        ka = P[:, :D]
+        mu = ka + self._mu_bias
+        J = P[:, D:].reshape(M, D, Q)
+        J -= ka[:, :, None] * Zc[:, None, :]
+        J *= self._il2
+        return mu, J
+
+    def _mean(self, Zc):
+        D = self.Yn.shape[1]
+        d2 = Zc @ self._Zt
+        d2 *= -2.0
+        d2 += self._Zsq
+        d2 += np.einsum('ij,ij->i', Zc, Zc)[:, None]
+        np.maximum(d2, 0.0, out=d2)
+        d2 *= -0.5 * self._il2
+        np.exp(d2, out=d2)
+        return d2 @ self._W[:, :D] + self._mu_bias
+
+    def _solve(self, Yn, Zc):
+        """Run batched LM from Zc (M, Q); return the final points and residuals."""
+        Zc = Zc.copy()
+        M, Q = Zc.shape
+        lam = np.full(M, 1e-3)
+        mu, J = self._mean_jac(Zc)
+        r = Yn - mu
+        cost = np.einsum('ij,ij->i', r, r)
+        active = np.arange(M)
+        eye = np.eye(Q)
+        for _ in range(self.max_iter):
+            if active.size == 0:
+                break
+            Ja = J[active] if active.size < M else J
+            ra = r[active]
+            g = np.einsum('mdq,md->mq', Ja, ra)
+            H = np.einsum('mdq,mdp->mqp', Ja, Ja)
+            dH = np.einsum('mqq->mq', H)
+            A = H + (lam[active][:, None] * (dH + 1e-12))[:, :, None] * eye
+            step = np.linalg.solve(A, g[:, :, None])[:, :, 0]
+            Znew = Zc[active] + step
+            mu_new, J_new = self._mean_jac(Znew)
+            r_new = Yn[active] - mu_new
+            c_new = np.einsum('ij,ij->i', r_new, r_new)
+            ok = c_new <= cost[active]
+            acc = active[ok]
+            old_cost = cost[acc]
+            Zc[acc] = Znew[ok]
+            J[acc] = J_new[ok]
+            r[acc] = r_new[ok]
+            cost[acc] = c_new[ok]
+            lam[acc] = np.maximum(lam[acc] * 0.3, 1e-12)
+            rej = active[~ok]
+            lam[rej] = lam[rej] * 10.0
+            small = np.sum(step * step, axis=1) <= (self.tol ** 2) * (
+                1.0 + np.sum(Zc[active] ** 2, axis=1))
+            done = small | (lam[active] > 1e12)
+            done[ok] |= (old_cost - c_new[ok]) <= self.tol * np.maximum(old_cost, 1e-300)
+            active = active[~done]
+        return Zc, cost
+
+    def encode(self, Yn, z0=None):
+        """
+        Encode normalised postures by predictive-likelihood maximisation.
+
+        Parameters
+        ----------
+        Yn : array (D,) or (M, D)
+        z0 : array (M, Q), optional
+            Starting points (default: latent points of the nearest training postures).
+
+        Returns
+        -------
+        Z : array (M, Q)
+        """
+        Yn = _as_batch(Yn, self.Yn.shape[1])
+        M = len(Yn)
+        Q = self.Z.shape[1]
+        if z0 is not None:
+            starts = np.asarray(z0, dtype=float).reshape(M, 1, Q)
+        else:
+            k = min(self.n_starts, len(self.Z))
+            _, idx = self._tree.query(Yn, k=k)
+            idx = np.asarray(idx).reshape(M, k)
+            starts = self.Z[idx]
+        k = starts.shape[1]
+        Zs, cost = self._solve(np.repeat(Yn, k, axis=0), starts.reshape(M * k, Q))
+        cost = cost.reshape(M, k)
+        best = np.argmin(cost, axis=1)
+        Zout = Zs.reshape(M, k, Q)[np.arange(M), best]
+        res = cost[np.arange(M), best]
+        D = self.Yn.shape[1]
+        self.last_residual_ = res / D
+        ks = np.exp(-0.5 * self._il2 * sq_dist(Zout, self.Z)) * self.kernel.variance \
+            + self.kernel.bias
+        var = self.kernel.variance + self.kernel.bias - np.einsum('ij,ij->i', ks @ self.Kinv,
+                                                                  ks)
+        self.last_objective_ = res / (2.0 * np.maximum(var, 1e-300))
+        return Zout
+
+    def state(self):
+        """Return (header, arrays); the encoder is rebuilt from the model on load."""
+        return ({'type': 'MLEncoder', 'max_iter': self.max_iter, 'tol': self.tol,
+                 'n_starts': self.n_starts}, {})
+
+
+class LLEncoder:
+    """
+    Locally linear encoder (method ``'ll'``): LLE weights of the k nearest postures.
+
+    Parameters
+    ----------
+    X : array (N, D)
+        Normalised training postures.
+    Z : array (N, Q)
+    k : int
+        Number of neighbours (default 8, thesis footnote 3 of ch. 5).
+    reg : float
+        Regulariser of the local Gram matrix, relative to its trace (default 1e-3).
+    """
+
+    def __init__(self, X, Z, *, k=8, reg=1e-3):
+        self.X = np.asarray(X, dtype=float)
+        self.Z = np.asarray(Z, dtype=float)
+        self.k = int(min(k, len(self.X)))
+        if self.k < 1:
+            raise ValueError(f'k must be >= 1, got {k}')
+        self.reg = float(reg)
+        self._tree = cKDTree(self.X)
+
+    def encode(self, Yn):
+        """Encode normalised postures (D,) or (M, D) -> (M, Q)."""
+        Yn = _as_batch(Yn, self.X.shape[1])
+        _, idx = self._tree.query(Yn, k=self.k)
+        idx = np.asarray(idx).reshape(len(Yn), self.k)
+        diff = self.X[idx] - Yn[:, None, :]
+        C = np.einsum('mkd,mjd->mkj', diff, diff)
+        tr = np.einsum('mkk->m', C)
+        C += (self.reg * tr + 1e-12)[:, None, None] * np.eye(self.k)
+        w = np.linalg.solve(C, np.ones((len(Yn), self.k, 1)))[:, :, 0]
+        w /= w.sum(axis=1, keepdims=True)
+        return np.einsum('mk,mkq->mq', w, self.Z[idx])
+
+    def state(self):
+        """Return (header, arrays); rebuilt from the model on load."""
+        return {'type': 'LLEncoder', 'k': self.k, 'reg': self.reg}, {}
+
+
+class BackConstraintEncoder:
+    """
+    Back-constraint encoder (method ``'bc'``): ``param.encode(Yn, theta)``.
+
+    Parameters
+    ----------
+    param : object
+        The latent-parametrisation object of a BC-GPLVM.
+    theta : array
+        Its fitted parameters.
+    """
+
+    def __init__(self, param, theta):
+        self.param = param
+        self.theta = theta
+
+    def encode(self, Yn):
+        """Encode normalised postures (D,) or (M, D) -> (M, Q)."""
+        Yn = np.atleast_2d(np.asarray(Yn, dtype=float))
+        return np.asarray(self.param.encode(Yn, self.theta), dtype=float)
+
+    def state(self):
+        """The mapping is part of the model; nothing extra to store."""
+        return {'type': 'BackConstraintEncoder'}, {}
+
+
+def _ml_from_model(model, **opts):
+    return MLEncoder(model.latent_, model._Yn, model._alpha, model._Kinv, model.kernel_,
+                     **opts)
+
+
+def make_bootstrap_encoder(model, ml, *, rng=None, n_random=100, n_noisy=100,
+                           noise=0.05, margin=0.1, accept=1e-3, max_iter=200):
+    """
+    GP encoder bootstrapped with ``ml`` reconstructions (method ``'gp+ml'``, 5.3.4).
+
+    Parameters
+    ----------
+    model : GPLVM
+        Fitted model.
+    ml : MLEncoder
+    rng : numpy.random.Generator, optional
+    n_random : int
+        Latent points drawn uniformly over the latent box of the data (widened by
+        ``margin`` of its size), decoded, encoded with ``ml``; those whose ``ml``
+        latent error ``|z_ml - z|^2 / mean(var Z)`` is below ``accept`` join the
+        training set with their true latent point.
+    n_noisy : int
+        Training postures plus Gaussian noise of std ``noise`` (normalised units),
+        added with their ``ml`` latent points.
+    max_iter : int
+        Hyperparameter iterations of the GP encoder.
+
+    Returns
+    -------
+    GPEncoder
+    """
+    rng = rng if rng is not None else np.random.default_rng(0)
+    Z = model.latent_
+    Yn = model._Yn
+    lo, hi = Z.min(axis=0), Z.max(axis=0)
+    span = hi - lo
+    X_parts = [Yn]
+    Z_parts = [Z]
+    if n_random > 0:
+        Zr = rng.uniform(lo - margin * span, hi + margin * span, size=(n_random, Z.shape[1]))
+        Yr, _ = model.predict_normalised(Zr)
+        Zml = ml.encode(Yr)
+        err = np.sum((Zml - Zr) ** 2, axis=1) / max(float(np.mean(np.var(Z, axis=0))), 1e-300)
+        good = err < accept
+        X_parts.append(Yr[good])
+        Z_parts.append(Zr[good])
+    if n_noisy > 0:
+        idx = rng.integers(len(Yn), size=n_noisy)
+        Yno = Yn[idx] + noise * rng.standard_normal((n_noisy, Yn.shape[1]))
+        X_parts.append(Yno)
+        Z_parts.append(ml.encode(Yno))
+    return GPEncoder(np.vstack(X_parts), np.vstack(Z_parts), max_iter=max_iter)
+
+
+def make_encoder(method, model, rng=None, **options):
+    """
+    Build the encoder ``method`` for a fitted GPLVM.
+
+    Parameters
+    ----------
+    method : str
+        ``'gp'``, ``'ml'``, ``'ll'`` or ``'gp+ml'``.
+    model : GPLVM
+    rng : numpy.random.Generator, optional
+        Used by ``'gp+ml'``.
+    **options
+        Keyword options of the encoder class (``make_bootstrap_encoder`` for
+        ``'gp+ml'``; its ``ml`` options go in ``ml_options``).
+    """
+    if method == 'gp':
+        return GPEncoder(model._Yn, model.latent_, **options)
+    if method == 'ml':
+        return _ml_from_model(model, **options)
+    if method == 'll':
+        return LLEncoder(model._Yn, model.latent_, **options)
+    if method == 'gp+ml':
+        options = dict(options)
+        ml = _ml_from_model(model, **options.pop('ml_options', {}))
+        return make_bootstrap_encoder(model, ml, rng=rng, **options)
+    raise ValueError(f"method must be 'gp', 'ml', 'll' or 'gp+ml', got {method!r}")
+
+
+def encoder_from_state(method, model, header, arrays):
+    """Rebuild an encoder saved with a GPLVM (inverse of ``state``)."""
+    kind = header.get('type')
+    if kind == 'GPEncoder':
+        return GPEncoder.from_state(header, arrays)
+    if kind == 'MLEncoder':
+        return _ml_from_model(model, max_iter=header['max_iter'], tol=header['tol'],
+                              n_starts=header['n_starts'])
+    if kind == 'LLEncoder':
+        return LLEncoder(model._Yn, model.latent_, k=header['k'], reg=header['reg'])
+    raise ValueError(f'unknown encoder type {kind!r} for method {method!r}')

@@ -1,0 +1,969 @@
+"""
+Gaussian process latent variable model (GPLVM, thesis ch. 2.2.2.1 and 3.1.2).
+
+Model
+-----
+Each of the D normalised data columns is an independent draw from one GP over the
+latent points Z (N, Q) with the SE + bias + white kernel of
+:mod:`latent_control.kernels`. The negative log-likelihood (eq. 3.8) is::
+
+    nll(Z, theta) = D N / 2 log 2 pi + D / 2 log|K| + 1 / 2 tr(K^-1 Y Y^T)
+
+computed with one Cholesky factorisation (LAPACK potrf/potri via scipy) in
+O(N^3 + N^2 min(N, D)) per evaluation (``Y Y^T`` precomputed when D > N). The
+objective adds the negative log of the enabled priors:
+
+- latent prior ``z_i ~ N(0, I)`` (``latent_prior=True``, default; a float sets its
+  variance);
+- optional Gaussian prior on ``1 / l^2`` (``inv_lengthscale_prior=(mean, var)``, the
+  thesis used ``(0, 1)``, footnote 8 of ch. 3);
+- extra latent priors (template prior, GPDM dynamics or any object following the
+  *latent-prior protocol* below).
+
+Z and the free log-hyperparameters are optimised jointly with L-BFGS-B
+(``scipy.optimize.minimize``) using analytic gradients.
+
+Quick use::
+
+    from latent_control.gplvm import GPLVM
+    model = GPLVM(latent_dim=2, init='pca', seed=0).fit(Y, max_iter=500)
+    mean, var = model.decode(model.latent_)      # (M, D) joint units, (M,)
+    Z = model.encode(Y_new, method='gp')         # (M, Q)
+    model.save('model.npz'); model = GPLVM.load('model.npz')
+
+Extension protocols (for the VARIANTS modules)
+----------------------------------------------
+*Latent prior*: any object with ``value_and_grad(Z) -> (float, (N, Q) array)``
+returning the negative log prior and its gradient w.r.t. Z. Objects are built by
+the options ``template_prior`` (``TemplatePrior(sequences, latent_dim, **settings)``
+from :mod:`latent_control.template_prior`) and ``dynamics='gpdm'``
+(``GPDMPrior(sequences, latent_dim, **settings)`` from :mod:`latent_control.gpdm`,
+settings from ``dynamics_options``), or passed directly in ``latent_priors``.
+
+*Latent parametrisation* (back-constraints): an object with ``n_params`` (int),
+``initial_params(Z0) -> theta``, ``latent(theta) -> Z``, ``grad(theta, dZ) ->
+dtheta`` and ``encode(Y_new_normalised, theta) -> Z``. Built by
+``back_constraints=True|dict`` as ``BackConstraint(Yn, latent_dim, **settings)`` from
+:mod:`latent_control.back_constraints`. The optimiser then works on ``theta``
+instead of Z and the ``'bc'`` encoder becomes available.
+
+Sparse approximations are a separate class (:mod:`latent_control.sparse_gplvm`,
+SPARSE owner); :func:`make_model` is the dispatch point (``sparse=None`` builds a
+GPLVM, anything else the sparse class) and :func:`load_model` loads either kind.
+
+Units: the likelihood and the predictive variance are in normalised data units
+(each joint centred and scaled to unit std, ``normalise=True``); ``decode`` returns
+means in the units of Y (multiply the variance by ``scale_**2`` for per-joint units).
+"""
+
+import copy
+import numbers
+import time
+
+import numpy as np
+import scipy.linalg.lapack as lapack
+from scipy.optimize import minimize
+
+from latent_control import model_file
+from latent_control.kernels import KernelParams, kernel_grads, kernel_matrix, se
+
+__all__ = ['GPLVM', 'gp_neg_log_likelihood', 'cholesky_inverse', 'make_model', 'load_model',
+           'GaussianLatentPrior', 'FORMAT_KIND']
+
+FORMAT_KIND = 'gplvm'
+_LOG_2PI = float(np.log(2.0 * np.pi))
+INIT_METHODS = ('pca', 'mds', 'isomap', 'random', 'lines', 'best')
+ENCODERS = ('gp', 'ml', 'll', 'gp+ml', 'bc')
+# L-BFGS-B bounds on the log-hyperparameters (variance, lengthscale, bias, noise).
+_LOG_BOUNDS = ((-15.0, 15.0), (-10.0, 10.0), (-25.0, 10.0), (np.log(1e-9), 10.0))
+
+
+def cholesky_inverse(K, jitter=0.0, max_tries=8):
+    """
+    Cholesky factor, inverse and log-determinant of a symmetric PD matrix.
+
+    A matrix that is not numerically positive definite is retried with a growing
+    diagonal jitter (1e-10, 1e-9, ... times its mean diagonal) instead of failing.
+
+    Parameters
+    ----------
+    K : array (N, N)
+        Symmetric matrix (not modified).
+    jitter : float
+        Diagonal added before the first attempt.
+    max_tries : int
+        Number of jitter increases before giving up.
+
+    Returns
+    -------
+    L : array (N, N)
+        Lower Cholesky factor of ``K + jitter_used I``.
+    Kinv : array (N, N)
+        Its inverse (symmetric).
+    logdet : float
+        ``log|K + jitter_used I|``.
+    jitter_used : float
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        If no jitter up to ``1e-3 * mean(diag K)`` makes K positive definite.
+    """
+    n = K.shape[0]
+    scale = max(float(np.mean(np.diag(K))), 1e-300)
+    used = float(jitter)
+    for attempt in range(max_tries + 1):
+        A = K.copy() if used == 0.0 else K + used * np.eye(n)
+        if np.all(np.isfinite(A)):
+            L, info = lapack.dpotrf(A, lower=1, clean=1, overwrite_a=1)
+            if info == 0:
+                inv, info = lapack.dpotri(L, lower=1, overwrite_c=0)
+                if info == 0:
+                    Kinv = np.tril(inv)
+                    Kinv += np.tril(inv, -1).T
+                    logdet = 2.0 * float(np.sum(np.log(np.diag(L))))
+                    return L, Kinv, logdet, used
+        used = max(used * 10.0, 1e-10 * scale)
+    raise np.linalg.LinAlgError(
+        f'kernel matrix not positive definite even with jitter {used:.3g}')
+
+
+def gp_neg_log_likelihood(Z, params, Y, *, YYT=None, jitter=0.0):
+    """
+    Negative log marginal likelihood of a GP with D independent outputs (eq. 3.8).
+
+    Parameters
+    ----------
+    Z : array (N, Q)
+        Inputs (latent points for the GPLVM, data for the ``gp`` encoder).
+    params : KernelParams
+    Y : array (N, D)
+        Outputs (normalised data for the GPLVM).
+    YYT : array (N, N), optional
+        Precomputed ``Y Y^T``; used instead of Y when D > N.
+    jitter : float
+        Extra diagonal (see :func:`cholesky_inverse`).
+
+    Returns
+    -------
+    nll : float
+    dZ : array (N, Q)
+        Gradient w.r.t. the inputs.
+    dlog : array (4,)
+        Gradient w.r.t. log(variance, lengthscale, bias, noise).
+    info : dict
+        ``L``, ``Kinv``, ``alpha`` (= K^-1 Y, only when Y was used), ``jitter``.
+    """
+    N, D = Y.shape
+    K, Kse = kernel_matrix(Z, params, return_se=True)
+    L, Kinv, logdet, used = cholesky_inverse(K, jitter)
+    alpha = None
+    if YYT is not None and D > N:
+        A = Kinv @ YYT
+        fit_term = float(np.trace(A))
+        B = A @ Kinv
+    else:
+        alpha = Kinv @ Y
+        fit_term = float(np.einsum('ij,ij->', alpha, Y))
+        B = alpha @ alpha.T
+    nll = 0.5 * (D * N * _LOG_2PI + D * logdet + fit_term)
+    G = 0.5 * (D * Kinv - B)
+    dZ, dlog = kernel_grads(Z, params, G, Kse)
+    return nll, dZ, dlog, {'L': L, 'Kinv': Kinv, 'alpha': alpha, 'jitter': used}
+
+
+class GaussianLatentPrior:
+    """
+    Isotropic Gaussian latent prior ``z_i ~ N(0, variance I)`` (latent-prior protocol).
+
+    Parameters
+    ----------
+    variance : float
+        Prior variance (default 1, the standard normal prior of thesis L740).
+    """
+
+    def __init__(self, variance=1.0):
+        variance = float(variance)
+        if not np.isfinite(variance) or variance <= 0:
+            raise ValueError(f'latent prior variance must be positive, got {variance}')
+        self.variance = variance
+
+    def value_and_grad(self, Z):
+        """Return the negative log prior (float, nats) and its gradient (N, Q)."""
+        Z = np.asarray(Z, dtype=float)
+        value = 0.5 * float(np.sum(Z * Z)) / self.variance
+        value += 0.5 * Z.size * (_LOG_2PI + np.log(self.variance))
+        return value, Z / self.variance
+
+
+def _inv_lengthscale_prior(log_l, mean, var):
+    """Negative log Gaussian prior on gamma = l^-2 and its derivative w.r.t. log l."""
+    gamma = np.exp(-2.0 * log_l)
+    value = 0.5 * (gamma - mean) ** 2 / var + 0.5 * (_LOG_2PI + np.log(var))
+    return value, (gamma - mean) / var * (-2.0 * gamma)
+
+
+def _check_Y(Y, name='Y'):
+    Y = np.asarray(Y, dtype=float)
+    if Y.ndim != 2:
+        raise ValueError(f'{name} must be a 2-D array (N, D), got shape {Y.shape}')
+    if not np.all(np.isfinite(Y)):
+        raise ValueError(f'{name} must contain only finite values (no NaN or inf)')
+    return Y
+
+
+def _json_safe(obj):
+    """Convert numpy arrays/scalars in nested settings to JSON-serialisable values."""
+    if isinstance(obj, dict):
+        return {str(k): _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_safe(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    return obj
+
+
+class GPLVM:
+    """
+    GPLVM with SE + bias + white kernel, latent priors and out-of-sample encoders.
+
+    Parameters
+    ----------
+    latent_dim : int
+        Q, the latent dimensionality (1 <= Q < D).
+    init : str or array (N, Q)
+        ``'pca'`` (default) | ``'mds'`` | ``'isomap'`` | ``'random'`` | ``'lines'`` (see
+        :mod:`latent_control.initialisations`), ``'best'`` (fit from each of
+        ``best_inits`` and keep the highest total log-likelihood) or an array (warm start).
+    seed : int, optional
+        Seed of the random generator (initialisations, duplicate jitter, encoders).
+    rng : numpy.random.Generator, optional
+        Overrides ``seed``.
+    kernel : KernelParams or dict, optional
+        Initial hyperparameters (default variance 1, lengthscale 1, bias 0.135,
+        noise 0.01).
+    fixed : iterable of str or bool
+        Names of hyperparameters kept fixed (any of ``variance``, ``lengthscale``,
+        ``bias``, ``noise``); ``True`` fixes all. Default: all optimised.
+    latent_prior : bool or float
+        Standard normal prior on the latent points (default True); a float is used as
+        the prior variance; False disables it.
+    inv_lengthscale_prior : tuple (mean, var) or dict, optional
+        Gaussian prior on ``1 / l^2`` (thesis: (0, 1)). Default None.
+    normalise : bool
+        Centre each column and scale it to unit std before fitting (default True);
+        outputs are returned in the original units.
+    unwrap : bool
+        Unwrap angle jumps larger than pi along each sequence before fitting (default
+        False). Decoded angles then lie on the unwrapped branch (equal modulo 2 pi);
+        new postures to encode are moved to the branch nearest the training mean.
+    template_prior : None, True or dict
+        TmP-GPLVM prior (``latent_control.template_prior.TemplatePrior``); the dict is
+        passed as keyword settings. Needs ``sequences`` in ``fit``.
+    back_constraints : None, True or dict
+        Back-constrained GPLVM (``latent_control.back_constraints.BackConstraint``).
+    dynamics : None or 'gpdm'
+        GPDM dynamics prior (``latent_control.gpdm.GPDMPrior``, ``dynamics_options``).
+    dynamics_options : dict, optional
+    latent_priors : sequence, optional
+        Extra objects of the latent-prior protocol.
+    init_options : dict, optional
+        Keyword options for :func:`latent_control.initialisations.initialise`.
+    best_inits : tuple of str
+        Initialisations tried by ``init='best'`` (default mds, isomap, pca).
+    tol : float
+        ``ftol`` of L-BFGS-B (relative objective decrease; default 1e-9). ``gtol`` is
+        1e-6.
+    encoder_options : dict, optional
+        Per-encoder keyword options, e.g. ``{'ml': {'max_iter': 50}}``.
+
+    Attributes (after ``fit``)
+    --------------------------
+    latent_ : array (N, Q)
+    kernel_ : KernelParams
+    mean_, scale_ : arrays (D,)
+        Normalisation (``Yn = (Y - mean_) / scale_``).
+    n_iter_, n_fev_ : int
+        Optimiser iterations and function evaluations.
+    converged_ : bool
+        True if L-BFGS-B stopped on a convergence criterion (not on ``max_iter``).
+    message_ : str
+    jitter_ : float
+        Largest diagonal jitter needed during the fit (0 if none).
+    n_duplicates_ : int
+        Number of duplicate data rows found (their initial latent points are jittered).
+    init_scores_ : dict
+        For ``init='best'``: total log-likelihood reached from each initialisation.
+    """
+
+    def __init__(self, latent_dim=2, *, init='pca', seed=None, rng=None, kernel=None,
+                 fixed=(), latent_prior=True, inv_lengthscale_prior=None, normalise=True,
+                 unwrap=False, template_prior=None, back_constraints=None, dynamics=None,
+                 dynamics_options=None, latent_priors=(), init_options=None,
+                 best_inits=('mds', 'isomap', 'pca'), tol=1e-9, encoder_options=None):
+        if isinstance(latent_dim, bool) or not isinstance(latent_dim, numbers.Integral) \
+                or latent_dim < 1:
+            raise ValueError(f'latent_dim must be a positive int, got {latent_dim!r}')
+        self.latent_dim = int(latent_dim)
+        if isinstance(init, str):
+            if init not in INIT_METHODS:
+                raise ValueError(f'init must be one of {INIT_METHODS} or an (N, Q) array, '
+                                 f'got {init!r}')
+        else:
+            init = np.array(init, dtype=float)
+        self.init = init
+        self.seed = seed
+        if rng is not None and not isinstance(rng, np.random.Generator):
+            raise ValueError('rng must be a numpy.random.Generator or None')
+        self._rng = rng if rng is not None else np.random.default_rng(seed)
+        if kernel is None:
+            kernel = KernelParams()
+        elif isinstance(kernel, dict):
+            kernel = KernelParams(**kernel)
+        elif not isinstance(kernel, KernelParams):
+            raise ValueError('kernel must be a KernelParams, a dict of its fields or None')
+        self.kernel = kernel.copy()
+        if fixed is True:
+            fixed = KernelParams.NAMES
+        elif fixed is False or fixed is None:
+            fixed = ()
+        elif isinstance(fixed, str):
+            fixed = (fixed,)
+        fixed = tuple(fixed)
+        for name in fixed:
+            if name not in KernelParams.NAMES:
+                raise ValueError(f'fixed hyperparameter names must be in {KernelParams.NAMES}, '
+                                 f'got {name!r}')
+        self.fixed = fixed
+        if isinstance(latent_prior, bool) or latent_prior is None:
+            self.latent_prior = bool(latent_prior)
+        else:
+            self.latent_prior = float(latent_prior)
+            GaussianLatentPrior(self.latent_prior)
+        if inv_lengthscale_prior is not None:
+            if isinstance(inv_lengthscale_prior, dict):
+                inv_lengthscale_prior = (inv_lengthscale_prior['mean'],
+                                         inv_lengthscale_prior['var'])
+            m, v = (float(x) for x in inv_lengthscale_prior)
+            if not (np.isfinite(m) and np.isfinite(v) and v > 0):
+                raise ValueError('inv_lengthscale_prior must be (mean, var) with var > 0')
+            inv_lengthscale_prior = (m, v)
+        self.inv_lengthscale_prior = inv_lengthscale_prior
+        self.normalise = bool(normalise)
+        self.unwrap = bool(unwrap)
+        if template_prior is not None and not isinstance(template_prior, (bool, dict)):
+            raise ValueError('template_prior must be None, True or a dict of settings')
+        self.template_prior = template_prior or None
+        if back_constraints is not None and not isinstance(back_constraints, (bool, dict)):
+            raise ValueError('back_constraints must be None, True or a dict of settings')
+        self.back_constraints = back_constraints or None
+        if dynamics not in (None, 'gpdm'):
+            raise ValueError(f"dynamics must be None or 'gpdm', got {dynamics!r}")
+        self.dynamics = dynamics
+        self.dynamics_options = dict(dynamics_options or {})
+        self.latent_priors = tuple(latent_priors)
+        for p in self.latent_priors:
+            if not hasattr(p, 'value_and_grad'):
+                raise ValueError('latent_priors entries need a value_and_grad(Z) method')
+        self.init_options = dict(init_options or {})
+        for m in best_inits:
+            if m not in INIT_METHODS or m == 'best':
+                raise ValueError(f'best_inits entries must be in {INIT_METHODS[:-1]}, got {m!r}')
+        self.best_inits = tuple(best_inits)
+        self.tol = float(tol)
+        self.encoder_options = {k: dict(v) for k, v in (encoder_options or {}).items()}
+        self._fitted = False
+
+    # ------------------------------------------------------------------ settings
+    def settings(self):
+        """Return the constructor settings as a JSON-serialisable dict."""
+        init = self.init if isinstance(self.init, str) else 'array'
+        return _json_safe({
+            'latent_dim': self.latent_dim, 'init': init, 'seed': self.seed,
+            'kernel': self.kernel.as_dict(), 'fixed': list(self.fixed),
+            'latent_prior': self.latent_prior,
+            'inv_lengthscale_prior': self.inv_lengthscale_prior,
+            'normalise': self.normalise, 'unwrap': self.unwrap,
+            'template_prior': self.template_prior, 'back_constraints': self.back_constraints,
+            'dynamics': self.dynamics, 'dynamics_options': self.dynamics_options,
+            'init_options': self.init_options, 'best_inits': list(self.best_inits),
+            'tol': self.tol, 'encoder_options': self.encoder_options,
+        })
+
+    # ------------------------------------------------------------------ data prep
+    def _unwrap(self, Y, sequences):
+        if not self.unwrap:
+            return Y
+        Y = Y.copy()
+        if sequences is None:
+            return np.unwrap(Y, axis=0)
+        for s in np.unique(sequences):
+            idx = np.flatnonzero(sequences == s)
+            Y[idx] = np.unwrap(Y[idx], axis=0)
+        return Y
+
+    def _prepare(self, Y, sequences):
+        Y = _check_Y(Y)
+        N, D = Y.shape
+        if N < 3:
+            raise ValueError(f'Y needs at least 3 postures (N, D), got shape {Y.shape}')
+        if self.latent_dim >= D:
+            raise ValueError(f'latent_dim must be smaller than D = {D} (Y columns), got '
+                             f'{self.latent_dim}')
+        if sequences is not None:
+            sequences = np.asarray(sequences)
+            if sequences.shape != (N,):
+                raise ValueError(f'sequences must have shape (N,) = ({N},), got '
+                                 f'{sequences.shape}')
+            if not np.issubdtype(sequences.dtype, np.integer):
+                if not np.all(np.isfinite(sequences)) or \
+                        np.any(sequences != np.round(sequences)):
+                    raise ValueError('sequences must hold integer sequence ids')
+                sequences = sequences.astype(int)
+        if (self.template_prior or self.dynamics) and sequences is None:
+            raise ValueError('template_prior and dynamics need sequences (N,) in fit')
+        Y = self._unwrap(Y, sequences)
+        if self.normalise:
+            mean = Y.mean(axis=0)
+            scale = Y.std(axis=0)
+            scale[scale < 1e-12] = 1.0
+        else:
+            mean = np.zeros(D)
+            scale = np.ones(D)
+        return Y, (Y - mean) / scale, mean, scale, sequences
+
+    def _normalise_new(self, Y):
+        """Normalise new postures (M, D) the way the training data were."""
+        Y = _check_Y(np.atleast_2d(Y), 'Y')
+        if Y.shape[1] != self.mean_.shape[0]:
+            raise ValueError(f'Y must have D = {self.mean_.shape[0]} columns (M, D), got '
+                             f'shape {Y.shape}')
+        if self.unwrap:
+            Y = self.mean_ + np.mod(Y - self.mean_ + np.pi, 2 * np.pi) - np.pi
+        return (Y - self.mean_) / self.scale_
+
+    def _initial_latent(self, method, Yn, sequences):
+        N = Yn.shape[0]
+        Q = self.latent_dim
+        if isinstance(method, np.ndarray):
+            Z0 = method
+            if Z0.shape != (N, Q):
+                raise ValueError(f'init array must have shape (N, Q) = ({N}, {Q}), got '
+                                 f'{Z0.shape}')
+            if not np.all(np.isfinite(Z0)):
+                raise ValueError('init array must contain only finite values')
+            return Z0.copy()
+        from latent_control.initialisations import initialise
+        Z0 = np.asarray(initialise(method, Yn, Q, sequences=sequences, rng=self._rng,
+                                   **self.init_options), dtype=float)
+        if Z0.shape != (N, Q) or not np.all(np.isfinite(Z0)):
+            raise RuntimeError(f'initialisation {method!r} returned an invalid array '
+                               f'{Z0.shape}')
+        return Z0
+
+    def _jitter_duplicates(self, Yn, Z0):
+        """Separate latent points of duplicate postures by a tiny random offset."""
+        _, inverse, counts = np.unique(np.round(Yn, 12), axis=0, return_inverse=True,
+                                       return_counts=True)
+        inverse = np.asarray(inverse).ravel()
+        dup = counts[inverse] > 1
+        n_dup = int(np.sum(counts[counts > 1]) - np.sum(counts > 1))
+        if np.any(dup):
+            spread = max(float(np.std(Z0)), 1e-3)
+            Z0 = Z0.copy()
+            Z0[dup] += 1e-4 * spread * self._rng.standard_normal((int(dup.sum()),
+                                                                  Z0.shape[1]))
+        return Z0, n_dup
+
+    def _build_priors(self, Yn, sequences):
+        priors = []
+        if self.latent_prior:
+            var = 1.0 if self.latent_prior is True else float(self.latent_prior)
+            priors.append(GaussianLatentPrior(var))
+        if self.template_prior:
+            from latent_control.template_prior import TemplatePrior
+            opts = {} if self.template_prior is True else dict(self.template_prior)
+            priors.append(TemplatePrior(sequences, self.latent_dim, **opts))
+        if self.dynamics == 'gpdm':
+            from latent_control.gpdm import GPDMPrior
+            priors.append(GPDMPrior(sequences, self.latent_dim, **self.dynamics_options))
+        priors.extend(self.latent_priors)
+        return priors
+
+    def _build_parametrisation(self, Yn):
+        if not self.back_constraints:
+            return None
+        from latent_control.back_constraints import BackConstraint
+        opts = {} if self.back_constraints is True else dict(self.back_constraints)
+        return BackConstraint(Yn, self.latent_dim, **opts)
+
+    # ------------------------------------------------------------------ objective
+    def _free_mask(self):
+        return np.array([name not in self.fixed for name in KernelParams.NAMES])
+
+    def _unpack(self, x):
+        n_lat = self._n_latent_params
+        lat = x[:n_lat]
+        theta = self._theta0.copy()
+        theta[self._free] = x[n_lat:]
+        if self._param is None:
+            Z = lat.reshape(-1, self.latent_dim)
+        else:
+            Z = np.asarray(self._param.latent(lat), dtype=float)
+        return lat, Z, theta
+
+    def _objective_terms(self, Z, theta, jitter=0.0):
+        """Return (nll data term, prior term, dZ, dtheta, info) at (Z, theta)."""
+        params = KernelParams.from_log(theta)
+        nll, dZ, dlog, info = gp_neg_log_likelihood(Z, params, self._Yn, YYT=self._YYT,
+                                                    jitter=jitter)
+        prior = 0.0
+        for p in self._priors:
+            v, g = p.value_and_grad(Z)
+            prior += float(v)
+            dZ = dZ + g
+        if self.inv_lengthscale_prior is not None:
+            v, g = _inv_lengthscale_prior(theta[1], *self.inv_lengthscale_prior)
+            prior += float(v)
+            dlog = dlog.copy()
+            dlog[1] += g
+        return nll, prior, dZ, dlog, info
+
+    def _fun(self, x):
+        lat, Z, theta = self._unpack(x)
+        try:
+            nll, prior, dZ, dlog, info = self._objective_terms(Z, theta)
+        except np.linalg.LinAlgError:
+            self._n_failures += 1
+            return 1e300, np.zeros_like(x)
+        self._jitter_max = max(self._jitter_max, info['jitter'])
+        f = nll + prior
+        if not np.isfinite(f):
+            return 1e300, np.zeros_like(x)
+        if self._param is None:
+            glat = dZ.ravel()
+        else:
+            glat = np.asarray(self._param.grad(lat, dZ), dtype=float).ravel()
+        return f, np.concatenate([glat, dlog[self._free]])
+
+    # ------------------------------------------------------------------ fitting
+    def fit(self, Y, sequences=None, max_iter=500, *, max_fun=None):
+        """
+        Fit latent points and hyperparameters to the data.
+
+        Parameters
+        ----------
+        Y : array (N, D)
+            Postures (joint angles, rad); N >= 3, D > latent_dim, finite.
+        sequences : array (N,) of int, optional
+            Sequence id of each row (needed by ``lines``, template prior and GPDM).
+        max_iter : int
+            Maximum L-BFGS-B iterations (0: no optimisation, the model is evaluated
+            at its initial point).
+        max_fun : int, optional
+            Maximum objective evaluations (default ``max(15000, 2 max_iter)``).
+
+        Returns
+        -------
+        self
+        """
+        if isinstance(max_iter, bool) or not isinstance(max_iter, numbers.Integral) \
+                or max_iter < 0:
+            raise ValueError(f'max_iter must be a non-negative int, got {max_iter!r}')
+        Yraw, Yn, mean, scale, sequences = self._prepare(Y, sequences)
+        if isinstance(self.init, str) and self.init == 'best':
+            return self._fit_best(Y, sequences, max_iter, max_fun)
+        t0 = time.perf_counter()
+        self.mean_, self.scale_ = mean, scale
+        self.sequences_ = sequences
+        self._Yn = Yn
+        N, D = Yn.shape
+        self._YYT = Yn @ Yn.T if D > N else None
+        init = self.init
+        self.init_used_ = init if isinstance(init, str) else 'array'
+        Z0 = self._initial_latent(init, Yn, sequences)
+        Z0, self.n_duplicates_ = self._jitter_duplicates(Yn, Z0)
+        self._priors = self._build_priors(Yn, sequences)
+        self._param = self._build_parametrisation(Yn)
+        if self._param is None:
+            lat0 = Z0.ravel()
+        else:
+            lat0 = np.asarray(self._param.initial_params(Z0), dtype=float).ravel()
+            if lat0.shape != (int(self._param.n_params),):
+                raise RuntimeError('back-constraint initial_params has the wrong size')
+        self._n_latent_params = lat0.size
+        self._theta0 = self.kernel.to_log()
+        self._free = self._free_mask()
+        self._jitter_max = 0.0
+        self._n_failures = 0
+        x0 = np.concatenate([lat0, self._theta0[self._free]])
+        self.n_iter_ = 0
+        self.n_fev_ = 0
+        self.converged_ = False
+        self.message_ = 'max_iter=0: not optimised'
+        x = x0
+        if max_iter > 0:
+            bounds = [(None, None)] * lat0.size + [b for b, f in zip(_LOG_BOUNDS, self._free)
+                                                   if f]
+            opts = {'maxiter': int(max_iter), 'ftol': self.tol, 'gtol': 1e-6,
+                    'maxfun': int(max_fun) if max_fun is not None else max(15000,
+                                                                           2 * max_iter),
+                    'maxcor': 20}
+            res = minimize(self._fun, x0, jac=True, method='L-BFGS-B', bounds=bounds,
+                           options=opts)
+            x = res.x
+            self.n_iter_ = int(res.nit)
+            self.n_fev_ = int(res.nfev)
+            msg = res.message.decode() if isinstance(res.message, bytes) else str(res.message)
+            self.message_ = msg
+            self.converged_ = bool(res.success)
+        lat, Z, theta = self._unpack(x)
+        self._latent_params = np.array(lat, dtype=float)
+        self.latent_ = np.array(Z, dtype=float)
+        self.kernel_ = KernelParams.from_log(theta)
+        self._finalise()
+        self.fit_time_ = time.perf_counter() - t0
+        return self
+
+    def _fit_best(self, Y, sequences, max_iter, max_fun):
+        best = None
+        scores = {}
+        errors = {}
+        for method in self.best_inits:
+            trial = copy.copy(self)
+            trial.init = method
+            trial._rng = np.random.default_rng(self._rng.integers(2 ** 63))
+            try:
+                trial.fit(Y, sequences, max_iter, max_fun=max_fun)
+            except (ValueError, RuntimeError, np.linalg.LinAlgError) as exc:
+                errors[method] = str(exc)
+                continue
+            scores[method] = trial.log_likelihood()
+            if best is None or scores[method] > scores[best.init]:
+                best = trial
+        if best is None:
+            raise RuntimeError(f'init="best": every initialisation failed: {errors}')
+        state = dict(best.__dict__)
+        state['init'] = 'best'
+        self.__dict__.update(state)
+        self.init_scores_ = scores
+        self.init_errors_ = errors
+        return self
+
+    def _finalise(self):
+        """Precompute the prediction state from latent_ and kernel_."""
+        nll, prior, _, _, info = self._objective_terms(self.latent_, self.kernel_.to_log())
+        self._nll = nll
+        self._prior_value = prior
+        self.jitter_ = max(self._jitter_max, info['jitter'])
+        Kinv = info['Kinv']
+        self._set_prediction_state(Kinv, Kinv @ self._Yn)
+        self._encoders = {}
+        self._fitted = True
+
+    def _set_prediction_state(self, Kinv, alpha):
+        p = self.kernel_
+        self._Kinv = Kinv
+        self._alpha = alpha                        # K^-1 Yn (N, D)
+        self._alpha_y = alpha * self.scale_        # in Y units
+        self._half_inv_l2 = -0.5 / p.lengthscale ** 2
+        self._kss = p.variance + p.bias
+        self._Zsq = np.einsum('ij,ij->i', self.latent_, self.latent_)
+
+    def _check_fitted(self):
+        if not self._fitted:
+            raise RuntimeError('the GPLVM is not fitted; call fit(Y) or GPLVM.load(path)')
+
+    # ------------------------------------------------------------------ likelihood
+    def log_likelihood(self, include_priors=True):
+        """
+        Log-likelihood at the fitted point, in normalised data units.
+
+        Parameters
+        ----------
+        include_priors : bool
+            True (default): the total log posterior density optimised by ``fit``:
+            data term (eq. 3.8) + log latent N(0, I) prior (if enabled) + log
+            Gaussian prior on 1/l^2 (if enabled) + the log template / GPDM / extra
+            latent priors (with their constants). False: the data term of eq. 3.8
+            alone (comparable to GPy's ``log_likelihood()`` without priors).
+
+        Returns
+        -------
+        float
+        """
+        self._check_fitted()
+        if include_priors:
+            return -(self._nll + self._prior_value)
+        return -self._nll
+
+    # ------------------------------------------------------------------ decoding
+    def _latent_2d(self, Z, name='Z'):
+        Z = np.asarray(Z, dtype=float)
+        if Z.ndim == 1:
+            Z = Z[None, :]
+        if Z.ndim != 2 or Z.shape[1] != self.latent_dim:
+            raise ValueError(f'{name} must have shape (Q,) or (M, Q) with Q = '
+                             f'{self.latent_dim}, got {np.shape(Z)}')
+        return Z
+
+    def _kstar(self, Z):
+        """SE + bias cross kernel (M, N) between Z and the training latent points."""
+        d2 = np.einsum('ij,ij->i', Z, Z)[:, None] + self._Zsq[None, :] \
+            - 2.0 * (Z @ self.latent_.T)
+        np.maximum(d2, 0.0, out=d2)
+        d2 *= self._half_inv_l2
+        np.exp(d2, out=d2)
+        d2 *= self.kernel_.variance
+        return d2
+
+    def decode(self, Z):
+        """
+        Predictive mean and variance at latent points (eq. 2.2).
+
+        Parameters
+        ----------
+        Z : array (Q,) or (M, Q)
+            Latent point(s).
+
+        Returns
+        -------
+        mean : array (M, D)
+            Predicted postures in the units of Y (M = 1 for a single point).
+        var : array (M,)
+            Predictive variance ``k(z, z) - k_*^T K^-1 k_*`` (normalised units, shared
+            by every output dimension; excludes the white noise).
+        """
+        self._check_fitted()
+        Z = self._latent_2d(Z)
+        ks = self._kstar(Z)
+        ks += self.kernel_.bias
+        mean = ks @ self._alpha_y
+        mean += self.mean_
+        var = self._kss - np.einsum('ij,ij->i', ks @ self._Kinv, ks)
+        np.maximum(var, 0.0, out=var)
+        return mean, var
+
+    def decode_with_grad(self, z):
+        """
+        Predictive mean and variance at one latent point with their gradients.
+
+        Parameters
+        ----------
+        z : array (Q,)
+
+        Returns
+        -------
+        mean : array (D,)
+            Posture in Y units.
+        var : float
+            Predictive variance (normalised units).
+        dmean : array (D, Q)
+            d mean / d z (Y units per latent unit).
+        dvar : array (Q,)
+            d var / d z.
+        """
+        self._check_fitted()
+        z = np.asarray(z, dtype=float)
+        if z.shape != (self.latent_dim,):
+            raise ValueError(f'z must have shape (Q,) = ({self.latent_dim},), got {z.shape}')
+        kse = self._kstar(z[None, :])[0]
+        ks = kse + self.kernel_.bias
+        dk = (kse * (2.0 * self._half_inv_l2))[:, None] * (z[None, :] - self.latent_)
+        mean = ks @ self._alpha_y + self.mean_
+        v = self._Kinv @ ks
+        var = float(self._kss - ks @ v)
+        dmean = self._alpha_y.T @ dk
+        dvar = -2.0 * (v @ dk)
+        return mean, max(var, 0.0), dmean, dvar
+
+    def predict_normalised(self, Z):
+        """Return the predictive mean (M, D) in normalised units and var (M,)."""
+        self._check_fitted()
+        Z = self._latent_2d(Z)
+        ks = self._kstar(Z) + self.kernel_.bias
+        var = self._kss - np.einsum('ij,ij->i', ks @ self._Kinv, ks)
+        return ks @ self._alpha, np.maximum(var, 0.0)
+
+    # ------------------------------------------------------------------ encoding
+    def encoder(self, method='gp'):
+        """Return the (cached) encoder object for ``method`` (see ``encode``)."""
+        self._check_fitted()
+        if method not in ENCODERS:
+            raise ValueError(f'method must be one of {ENCODERS}, got {method!r}')
+        enc = self._encoders.get(method)
+        if enc is None:
+            from latent_control import encoders
+            opts = self.encoder_options.get(method, {})
+            if method == 'bc':
+                if self._param is None:
+                    raise ValueError("method='bc' needs a model fitted with back_constraints")
+                enc = encoders.BackConstraintEncoder(self._param, self._latent_params)
+            else:
+                enc = encoders.make_encoder(method, self, rng=self._rng, **opts)
+            self._encoders[method] = enc
+        return enc
+
+    def encode(self, Y, method='gp'):
+        """
+        Latent points of new postures (out-of-sample mapping, thesis 5.3.1).
+
+        Parameters
+        ----------
+        Y : array (D,) or (M, D)
+            Postures in the units of the training data.
+        method : str
+            ``'gp'`` (GP regression data -> latent, continuous, default), ``'ml'``
+            (predictive likelihood maximisation from the nearest training posture,
+            most accurate), ``'ll'`` (locally linear, k = 8), ``'gp+ml'`` (``gp``
+            bootstrapped with ``ml`` reconstructions, 5.3.4), ``'bc'`` (the
+            back-constraint mapping; only with ``back_constraints``).
+
+        Returns
+        -------
+        Z : array (M, Q)
+        """
+        self._check_fitted()
+        Yn = self._normalise_new(Y)
+        return self.encoder(method).encode(Yn)
+
+    # ------------------------------------------------------------------ persistence
+    def _state(self):
+        header = {
+            'class': 'GPLVM',
+            'settings': self.settings(),
+            'kernel': self.kernel_.as_dict(),
+            'fit': {'n_iter': self.n_iter_, 'n_fev': self.n_fev_,
+                    'converged': self.converged_, 'message': self.message_,
+                    'jitter': self.jitter_, 'n_duplicates': self.n_duplicates_,
+                    'init_used': self.init_used_, 'nll': self._nll,
+                    'prior': self._prior_value,
+                    'init_scores': getattr(self, 'init_scores_', None)},
+            'has_sequences': self.sequences_ is not None,
+            'encoders': {},
+        }
+        arrays = {'latent': self.latent_, 'Yn': self._Yn, 'mean': self.mean_,
+                  'scale': self.scale_, 'Kinv': self._Kinv, 'alpha': self._alpha,
+                  'latent_params': self._latent_params}
+        if self.sequences_ is not None:
+            arrays['sequences'] = np.asarray(self.sequences_, dtype=np.int64)
+        for name, enc in self._encoders.items():
+            if name == 'bc':
+                continue
+            h, a = enc.state()
+            header['encoders'][name] = h
+            for key, value in a.items():
+                arrays[f'encoder.{name}.{key}'] = value
+        return header, arrays
+
+    def save(self, path):
+        """
+        Write the fitted model (and every encoder built so far) to ``path``.
+
+        The format is :mod:`latent_control.model_file` kind ``'gplvm'`` (version 1):
+        header keys ``class``, ``settings``, ``kernel``, ``fit``, ``has_sequences``,
+        ``encoders``; arrays ``latent`` (N, Q), ``Yn`` (N, D), ``mean``/``scale`` (D,),
+        ``Kinv`` (N, N), ``alpha`` (N, D), ``latent_params``, optional ``sequences``
+        (N,) and ``encoder.<method>.<name>`` for built encoders.
+        """
+        self._check_fitted()
+        header, arrays = self._state()
+        model_file.save_arrays(path, FORMAT_KIND, header, arrays)
+
+    @classmethod
+    def load(cls, path):
+        """Load a model written by :meth:`save` (raises ``ModelFileError`` if invalid)."""
+        header, arrays = model_file.load_arrays(path, FORMAT_KIND)
+        try:
+            return cls._from_state(header, arrays)
+        except (KeyError, TypeError, ValueError) as exc:
+            if isinstance(exc, model_file.ModelFileError):
+                raise
+            raise model_file.ModelFileError(f'{path}: inconsistent GPLVM model file: '
+                                            f'{exc!r}') from exc
+
+    @classmethod
+    def _from_state(cls, header, arrays):
+        s = dict(header['settings'])
+        init = s.pop('init')
+        seed = s.get('seed')
+        if s.get('inv_lengthscale_prior') is not None:
+            s['inv_lengthscale_prior'] = tuple(s['inv_lengthscale_prior'])
+        s['best_inits'] = tuple(s['best_inits'])
+        model = cls(init=init if init != 'array' else np.zeros((1, 1)), **s)
+        if init == 'array':
+            model.init = None
+        Z = np.asarray(arrays['latent'], dtype=float)
+        Yn = np.asarray(arrays['Yn'], dtype=float)
+        N, Q = Z.shape
+        if Q != model.latent_dim or Yn.shape[0] != N:
+            raise ValueError('latent/Yn shapes do not match the settings')
+        model.latent_ = Z
+        model._Yn = Yn
+        model._YYT = Yn @ Yn.T if Yn.shape[1] > N else None
+        model.mean_ = np.asarray(arrays['mean'], dtype=float)
+        model.scale_ = np.asarray(arrays['scale'], dtype=float)
+        model.sequences_ = arrays.get('sequences')
+        model.kernel_ = KernelParams(**header['kernel'])
+        fit = header['fit']
+        model.n_iter_ = int(fit['n_iter'])
+        model.n_fev_ = int(fit['n_fev'])
+        model.converged_ = bool(fit['converged'])
+        model.message_ = str(fit['message'])
+        model.jitter_ = float(fit['jitter'])
+        model.n_duplicates_ = int(fit['n_duplicates'])
+        model.init_used_ = fit['init_used']
+        if fit.get('init_scores') is not None:
+            model.init_scores_ = fit['init_scores']
+        model._nll = float(fit['nll'])
+        model._prior_value = float(fit['prior'])
+        model._latent_params = np.asarray(arrays['latent_params'], dtype=float)
+        model._param = model._build_parametrisation(Yn)
+        model._priors = None
+        Kinv = np.asarray(arrays['Kinv'], dtype=float)
+        alpha = np.asarray(arrays['alpha'], dtype=float)
+        if Kinv.shape != (N, N) or alpha.shape != Yn.shape:
+            raise ValueError('Kinv/alpha shapes do not match the data')
+        model._set_prediction_state(Kinv, alpha)
+        model._encoders = {}
+        model._fitted = True
+        from latent_control import encoders
+        for name, h in header.get('encoders', {}).items():
+            prefix = f'encoder.{name}.'
+            a = {k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)}
+            model._encoders[name] = encoders.encoder_from_state(name, model, h, a)
+        return model
+
+
+def make_model(latent_dim=2, *, sparse=None, **settings):
+    """
+    Build a GPLVM or, when ``sparse`` is given, the sparse variant.
+
+    Parameters
+    ----------
+    latent_dim : int
+    sparse : None or dict
+        None: :class:`GPLVM`; otherwise the settings of
+        ``latent_control.sparse_gplvm.SparseGPLVM`` (SPARSE owner), e.g.
+        ``{'n_inducing': 50}`` (``True`` for its defaults).
+    **settings
+        Keyword settings of the chosen class.
+    """
+    if sparse is None or sparse is False:
+        return GPLVM(latent_dim, **settings)
+    from latent_control.sparse_gplvm import SparseGPLVM
+    opts = {} if sparse is True else dict(sparse)
+    return SparseGPLVM(latent_dim, **settings, **opts)
+
+
+def load_model(path):
+    """Load a GPLVM or sparse GPLVM model file, dispatching on its ``kind``."""
+    kind = model_file.read_kind(path)
+    if kind == FORMAT_KIND:
+        return GPLVM.load(path)
+    if kind == 'sparse_gplvm':
+        from latent_control.sparse_gplvm import SparseGPLVM
+        return SparseGPLVM.load(path)
+    raise model_file.ModelFileError(f'{path}: not a GPLVM model file (kind {kind!r})')

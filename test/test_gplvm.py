@@ -1,0 +1,297 @@
+"""Tests of the GPLVM: objective and gradients, priors, fitting, decoding, checks, I/O."""
+
+import numpy as np
+import pytest
+
+from latent_control.gplvm import cholesky_inverse, GPLVM, gp_neg_log_likelihood, load_model
+from latent_control.kernels import kernel_matrix, KernelParams
+from latent_control.model_file import ModelFileError
+
+
+def _synthetic(N=30, D=6, Q=2, ell=1.0, seed=0):
+    rng = np.random.default_rng(seed)
+    Z = rng.standard_normal((N, Q))
+    K = kernel_matrix(Z, KernelParams(1.0, ell, 1e-6, 1e-4))
+    Y = np.linalg.cholesky(K) @ rng.standard_normal((N, D))
+    return Y * np.linspace(0.5, 2.0, D) + np.arange(D), Z
+
+
+def _num_grad(f, x, h=1e-6):
+    g = np.zeros_like(x)
+    for i in range(x.size):
+        xp = x.copy()
+        xm = x.copy()
+        xp[i] += h
+        xm[i] -= h
+        g[i] = (f(xp) - f(xm)) / (2 * h)
+    return g
+
+
+def _x(model):
+    theta = model.kernel_.to_log()
+    return np.concatenate([model._latent_params, theta[model._free]])
+
+
+def _check_objective_grad(model, rtol=1e-5):
+    x = _x(model) + 0.05 * np.random.default_rng(3).standard_normal(_x(model).size)
+    f, g = model._fun(x)
+    num = _num_grad(lambda v: model._fun(v)[0], x)
+    np.testing.assert_allclose(g, num, rtol=rtol, atol=1e-5 * max(1.0, np.abs(num).max()))
+    return g
+
+
+def test_nll_matches_dense_formula():
+    Y, Z = _synthetic()
+    p = KernelParams(1.2, 0.9, 0.2, 0.05)
+    Yn = (Y - Y.mean(0)) / Y.std(0)
+    K = kernel_matrix(Z, p)
+    N, D = Yn.shape
+    expected = 0.5 * (D * N * np.log(2 * np.pi) + D * np.linalg.slogdet(K)[1]
+                      + np.trace(np.linalg.solve(K, Yn @ Yn.T)))
+    nll, _, _, _ = gp_neg_log_likelihood(Z, p, Yn)
+    nll2, _, _, _ = gp_neg_log_likelihood(Z, p, Yn, YYT=Yn @ Yn.T)
+    assert nll == pytest.approx(expected, rel=1e-10)
+    assert nll2 == pytest.approx(expected, rel=1e-10)
+
+
+@pytest.mark.parametrize('D', [5, 40])   # Y path (D < N) and Y Y^T path (D > N)
+@pytest.mark.parametrize('latent_prior', [False, True, 0.5])
+def test_objective_gradient_every_block(D, latent_prior):
+    Y, Z = _synthetic(N=12, D=D)
+    m = GPLVM(2, init=Z, latent_prior=latent_prior,
+              kernel=KernelParams(1.1, 0.8, 0.2, 0.05)).fit(Y, max_iter=0)
+    g = _check_objective_grad(m)
+    assert g.size == 12 * 2 + 4
+
+
+def test_gradient_inv_lengthscale_prior_and_fixed():
+    Y, Z = _synthetic(N=10, D=4)
+    m = GPLVM(2, init=Z, inv_lengthscale_prior=(0.0, 1.0), fixed=('bias',)).fit(Y, max_iter=0)
+    g = _check_objective_grad(m)
+    assert g.size == 10 * 2 + 3
+    m2 = GPLVM(2, init=Z, inv_lengthscale_prior=None, fixed=('bias',)).fit(Y, max_iter=0)
+    gamma = 1.0 / m.kernel_.lengthscale ** 2
+    expected = 0.5 * gamma ** 2 + 0.5 * np.log(2 * np.pi)
+    assert m2.log_likelihood() - m.log_likelihood() == pytest.approx(expected, rel=1e-10)
+
+
+def test_log_likelihood_parts():
+    Y, Z = _synthetic(N=15, D=4)
+    m = GPLVM(2, init=Z).fit(Y, max_iter=0)
+    prior = 0.5 * np.sum(Z ** 2) + 0.5 * Z.size * np.log(2 * np.pi)
+    assert m.log_likelihood(include_priors=False) - m.log_likelihood() == pytest.approx(
+        prior, rel=1e-10)
+    np.testing.assert_array_equal(m.latent_, Z)
+    assert m.n_iter_ == 0 and not m.converged_
+
+
+class _QuadPrior:
+    """0.5 * c * |Z - 1|^2, a latent-prior protocol object."""
+
+    def __init__(self, c):
+        self.c = c
+
+    def value_and_grad(self, Z):
+        return 0.5 * self.c * np.sum((Z - 1.0) ** 2), self.c * (Z - 1.0)
+
+
+def test_custom_latent_prior_protocol():
+    Y, Z = _synthetic(N=10, D=4)
+    base = GPLVM(2, init=Z).fit(Y, max_iter=0)
+    m = GPLVM(2, init=Z, latent_priors=[_QuadPrior(2.0)]).fit(Y, max_iter=0)
+    assert base.log_likelihood() - m.log_likelihood() == pytest.approx(
+        np.sum((Z - 1.0) ** 2), rel=1e-10)
+    _check_objective_grad(m)
+
+
+class _LinearParam:
+    """Back-constraint-like parametrisation Z = Yn W (n_params = D Q)."""
+
+    def __init__(self, Yn, latent_dim):
+        self.Yn = Yn
+        self.Q = latent_dim
+        self.n_params = Yn.shape[1] * latent_dim
+
+    def initial_params(self, Z0):
+        return np.linalg.lstsq(self.Yn, Z0, rcond=None)[0].ravel()
+
+    def latent(self, theta):
+        return self.Yn @ theta.reshape(-1, self.Q)
+
+    def grad(self, theta, dZ):
+        return (self.Yn.T @ dZ).ravel()
+
+    def encode(self, Yn, theta):
+        return Yn @ theta.reshape(-1, self.Q)
+
+
+def test_parametrisation_protocol(monkeypatch):
+    Y, Z = _synthetic(N=12, D=5)
+    m = GPLVM(2, init=Z)
+    monkeypatch.setattr(m, '_build_parametrisation', lambda Yn: _LinearParam(Yn, 2))
+    m.fit(Y, max_iter=0)
+    _check_objective_grad(m)
+    m._encoders = {}
+    m.fit(Y, max_iter=30)
+    np.testing.assert_allclose(m.latent_, m._param.latent(m._latent_params))
+    m.back_constraints = True
+    np.testing.assert_allclose(m.encode(Y, 'bc'), m.latent_, atol=1e-10)
+
+
+def test_fit_improves_and_reports():
+    Y, Z = _synthetic(N=40, D=8)
+    m0 = GPLVM(2, init=Z + 0.3).fit(Y, max_iter=0)
+    m = GPLVM(2, init=Z + 0.3).fit(Y, max_iter=200)
+    assert m.log_likelihood() > m0.log_likelihood() + 1.0
+    assert 0 < m.n_iter_ <= 200 and m.n_fev_ >= m.n_iter_
+    assert isinstance(m.message_, str) and isinstance(m.converged_, bool)
+    short = GPLVM(2, init=Z + 0.3).fit(Y, max_iter=3)
+    assert short.n_iter_ == 3 and not short.converged_
+
+
+def test_fixed_hyperparameters_stay():
+    Y, Z = _synthetic(N=20, D=5)
+    p = KernelParams(1.5, 0.7, 0.3, 0.02)
+    m = GPLVM(2, init=Z, kernel=p, fixed=True).fit(Y, max_iter=20)
+    assert m.kernel_.as_dict() == pytest.approx(p.as_dict(), rel=1e-12)
+    m = GPLVM(2, init=Z, kernel=p, fixed=('noise',)).fit(Y, max_iter=20)
+    assert m.kernel_.noise == pytest.approx(0.02, rel=1e-12)
+    assert m.kernel_.lengthscale != pytest.approx(0.7, rel=1e-6)
+
+
+def test_decode_shapes_units_and_consistency():
+    Y, Z = _synthetic(N=30, D=6)
+    m = GPLVM(2, init=Z, kernel=KernelParams(noise=1e-4)).fit(Y, max_iter=50)
+    mean, var = m.decode(m.latent_)
+    assert mean.shape == (30, 6) and var.shape == (30,)
+    # normalisation undone: training postures are reproduced in Y units
+    assert np.abs(mean - Y).max() < 0.05 * Y.std(0).min()
+    m1, v1 = m.decode(m.latent_[3])
+    assert m1.shape == (1, 6) and v1.shape == (1,)
+    np.testing.assert_allclose(m1[0], mean[3], rtol=1e-12)
+    far_mean, far_var = m.decode(np.full(2, 50.0))
+    b = m.kernel_.bias   # far away k_* = b 1, so var = phi + b - b^2 1^T K^-1 1
+    assert far_var[0] == pytest.approx(m.kernel_.variance + b - b * b * m._Kinv.sum(),
+                                       rel=1e-9)
+    np.testing.assert_allclose(far_mean[0], m.mean_ + b * m._alpha_y.sum(0), rtol=1e-9)
+    assert far_var[0] > 10 * var.max()
+    mu, v, _, _ = m.decode_with_grad(m.latent_[3])
+    np.testing.assert_allclose(mu, mean[3], rtol=1e-12)
+    assert v == pytest.approx(var[3], rel=1e-6, abs=1e-12)
+
+
+def test_decode_with_grad_fd():
+    Y, Z = _synthetic(N=25, D=5)
+    m = GPLVM(2, init=Z).fit(Y, max_iter=20)
+    z = np.array([0.3, -0.2])
+    mean, var, dmean, dvar = m.decode_with_grad(z)
+    num_mean = np.stack([_num_grad(lambda x: m.decode(x)[0][0, d], z) for d in range(5)])
+    num_var = _num_grad(lambda x: m.decode(x)[1][0], z, h=1e-4)
+    np.testing.assert_allclose(dmean, num_mean, rtol=1e-6, atol=1e-8)
+    np.testing.assert_allclose(dvar, num_var, rtol=1e-6, atol=1e-10)
+
+
+@pytest.mark.parametrize('Y, match', [
+    (np.ones(5), '2-D'),
+    (np.array([[0.0, 1.0, np.nan]] * 5), 'finite'),
+    (np.array([[0.0, 1.0, np.inf]] * 5), 'finite'),
+    (np.random.default_rng(0).normal(size=(2, 4)), 'at least 3'),
+    (np.random.default_rng(0).normal(size=(10, 2)), 'smaller than D'),
+])
+def test_input_checks(Y, match):
+    with pytest.raises(ValueError, match=match):
+        GPLVM(2, init='random').fit(Y)
+
+
+def test_argument_checks():
+    Y, Z = _synthetic(N=10, D=4)
+    with pytest.raises(ValueError, match='init'):
+        GPLVM(2, init='nope')
+    with pytest.raises(ValueError, match='latent_dim'):
+        GPLVM(0)
+    with pytest.raises(ValueError, match='fixed'):
+        GPLVM(2, fixed=('length',))
+    with pytest.raises(ValueError, match='init array'):
+        GPLVM(2, init=Z[:5]).fit(Y)
+    with pytest.raises(ValueError, match='sequences'):
+        GPLVM(2, init=Z).fit(Y, sequences=np.zeros(3, int))
+    with pytest.raises(ValueError, match='max_iter'):
+        GPLVM(2, init=Z).fit(Y, max_iter=-1)
+    m = GPLVM(2, init=Z).fit(Y, max_iter=0)
+    with pytest.raises(ValueError, match='Q = 2'):
+        m.decode(np.zeros((3, 3)))
+    with pytest.raises(ValueError, match='D = 4'):
+        m.encode(np.zeros((3, 5)))
+    with pytest.raises(ValueError, match='method'):
+        m.encode(Y, method='magic')
+    with pytest.raises(ValueError, match='back_constraints'):
+        m.encode(Y, method='bc')
+    with pytest.raises(RuntimeError, match='not fitted'):
+        GPLVM(2).decode(np.zeros(2))
+
+
+def test_duplicates_and_jitter_recovery():
+    Y, Z = _synthetic(N=20, D=5)
+    Y = np.vstack([Y, Y[:5]])
+    Z = np.vstack([Z, Z[:5]])
+    m = GPLVM(2, init=Z, kernel=KernelParams(noise=1e-9), fixed=('noise',)).fit(
+        Y, max_iter=30)
+    assert m.n_duplicates_ == 5
+    assert np.all(np.isfinite(m.latent_)) and np.isfinite(m.log_likelihood())
+    # a singular kernel is recovered from with jitter
+    K = np.ones((6, 6))
+    L, Kinv, logdet, jit = cholesky_inverse(K)
+    assert jit > 0 and np.all(np.isfinite(Kinv))
+    np.testing.assert_allclose(L @ L.T, K + jit * np.eye(6), atol=1e-12)
+    with pytest.raises(np.linalg.LinAlgError):
+        cholesky_inverse(-np.eye(3), max_tries=2)
+
+
+def test_unwrap_option():
+    t = np.linspace(0, 1, 40)
+    angle = np.mod(2.5 + 2.0 * t + np.pi, 2 * np.pi) - np.pi   # jumps from pi to -pi
+    Y = np.column_stack([angle, np.sin(3 * t), np.cos(2 * t), t])
+    m = GPLVM(1, init=(t[:, None] - 0.5) * 3, unwrap=True).fit(Y, max_iter=50)
+    mean, _ = m.decode(m.latent_)
+    wrapped = np.mod(mean[:, 0] - angle + np.pi, 2 * np.pi) - np.pi
+    assert np.abs(wrapped).max() < 0.05
+    assert np.all(np.diff(mean[:, 0]) > -1.0)   # no jump in the decoded angle
+
+
+def test_init_methods_and_best():
+    Y, _ = _synthetic(N=30, D=6)
+    m = GPLVM(2, init='pca', seed=1).fit(Y, max_iter=0)
+    assert m.latent_.shape == (30, 2)
+    np.testing.assert_allclose(m.latent_.std(0), 1.0, rtol=1e-6)
+    b = GPLVM(2, init='best', best_inits=('pca', 'random'), seed=1).fit(Y, max_iter=30)
+    assert set(b.init_scores_) == {'pca', 'random'}
+    assert b.log_likelihood() == pytest.approx(max(b.init_scores_.values()))
+    assert b.init_used_ in ('pca', 'random')
+
+
+def test_save_load_round_trip(tmp_path):
+    Y, Z = _synthetic(N=30, D=6)
+    m = GPLVM(2, init=Z, seed=0, inv_lengthscale_prior=(0.0, 1.0)).fit(Y, max_iter=40)
+    Ynew = Y[:7] + 0.01
+    enc = {meth: m.encode(Ynew, meth) for meth in ('gp', 'ml', 'll', 'gp+ml')}
+    path = tmp_path / 'model.npz'
+    m.save(path)
+    m2 = GPLVM.load(path)
+    m3 = load_model(path)
+    Zq = np.random.default_rng(0).normal(size=(9, 2))
+    for other in (m2, m3):
+        np.testing.assert_array_equal(other.decode(Zq)[0], m.decode(Zq)[0])
+        np.testing.assert_array_equal(other.decode(Zq)[1], m.decode(Zq)[1])
+        for meth, Zm in enc.items():
+            np.testing.assert_array_equal(other.encode(Ynew, meth), Zm)
+        assert other.log_likelihood() == m.log_likelihood()
+        assert other.kernel_ == m.kernel_
+        assert other.n_iter_ == m.n_iter_
+    # loading a foreign / truncated file fails clearly
+    data = path.read_bytes()
+    (tmp_path / 'trunc.npz').write_bytes(data[:len(data) // 2])
+    with pytest.raises(ModelFileError):
+        GPLVM.load(tmp_path / 'trunc.npz')
+    (tmp_path / 'foreign.npz').write_bytes(b'hello world')
+    with pytest.raises(ModelFileError):
+        load_model(tmp_path / 'foreign.npz')
