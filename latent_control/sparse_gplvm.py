@@ -1,0 +1,1060 @@
+"""
+Sparse GPLVM: the Titsias variational bound with inducing inputs, for long recordings.
+
+The full GPLVM costs O(N^3) per likelihood evaluation and O(N^2) memory; kinaesthetic
+teaching at 100 Hz for two minutes gives N = 12,000 postures. This model replaces the
+exact log-likelihood ``log N(Y | 0, K + s2 I)`` (thesis eq. 3.8) by the collapsed
+variational lower bound of Titsias (2009) with M inducing inputs ``U`` (M, Q), the
+bound GPy's ``SparseGPLVM`` maximises (point latent points, no latent uncertainty)::
+
+    F(Z, U, theta) = sum_d log N(y_d | 0, Q_nn + s2 I) - D / (2 s2) tr(K_nn - Q_nn)
+    Q_nn = K_nu K_uu^-1 K_un                                 <= log p(Y | Z, theta)
+
+with ``K = SE + bias`` from :mod:`latent_control.kernels` and the white-noise variance
+``s2`` of that kernel as the Gaussian noise. ``F`` is a lower bound on the exact
+log-likelihood for every ``U``, and equals it when ``U = Z`` (up to the jitter added to
+``K_uu``). Cost per evaluation (value and analytic gradient in Z, U and the
+log-hyperparameters) is O(N M^2 + N M D) time and O(N M + N D) memory; no N x N matrix
+is ever formed. See ``docs/sparse.md`` for why the variational bound rather than
+DTC/FITC.
+
+Functional core
+---------------
+- :func:`sparse_bound` -> ``(F, dZ, dU, dlog)``: the bound and its gradients.
+- :func:`sparse_posterior` -> :class:`SparsePosterior`: the optimal q(u) as the two
+  (M, D) / (M, M) arrays prediction needs.
+- :func:`kmeans_inducing`: seeded k-means++ placement of inducing inputs.
+
+Estimator
+---------
+:class:`SparseGPLVM` has the public API of :class:`latent_control.gplvm.GPLVM`
+(``fit``, ``latent_``, ``log_likelihood()``, ``decode``, ``decode_with_grad``,
+``encode`` with ``gp | ml | ll | gp+ml``, ``save`` / ``load``) plus ``inducing_``.
+:func:`make_gplvm` picks the exact or the sparse model by N.
+"""
+
+import numbers
+import time
+
+import numpy as np
+from scipy.linalg import cholesky, LinAlgError, solve_triangular
+from scipy.linalg.lapack import dpotrf, dtrtri
+from scipy.optimize import minimize
+from scipy.spatial import cKDTree
+
+from latent_control import model_file  # noqa: I100 (package imports after third party)
+from latent_control.gplvm import _inv_lengthscale_prior, _LOG_BOUNDS, GPLVM
+from latent_control.kernels import cross_kernel, kernel_grads, KernelParams, se
+
+__all__ = [
+    'SparseGPLVM', 'SparsePosterior', 'sparse_bound', 'sparse_posterior', 'kmeans_inducing',
+    'make_gplvm', 'SPARSE_ABOVE',
+]
+
+LOG2PI = float(np.log(2.0 * np.pi))
+
+#: :func:`make_gplvm` returns the sparse model for more than this many postures.
+SPARSE_ABOVE = 2000
+
+#: Relative jitter (times ``variance + bias``) added to the diagonal of K_uu; 1e-6
+#: absolute at the default variance, the value GPy's VarDTC uses.
+DEFAULT_JITTER = 1e-6
+
+ENCODERS = ('gp', 'ml', 'll', 'gp+ml', 'bc')
+#: :mod:`latent_control.model_file` kind of saved models.
+FORMAT_KIND = 'sparse_gplvm'
+
+
+def _lower_chol(K):
+    """Lower Cholesky factor via LAPACK; raises LinAlgError when K is not PD."""
+    L, info = dpotrf(K, lower=1, clean=1)
+    if info != 0:
+        raise LinAlgError('matrix is not positive definite')
+    return L
+
+
+def _chol_jittered(K, jitter):
+    """Lower Cholesky factor of ``K``, adding diagonal jitter tenfold until it works."""
+    try:
+        return _lower_chol(K), 0.0
+    except LinAlgError:
+        pass
+    extra = max(float(jitter), 1e-12)
+    for _ in range(10):
+        extra *= 10.0
+        Kj = K.copy()
+        Kj.flat[::K.shape[0] + 1] += extra
+        try:
+            return _lower_chol(Kj), extra
+        except LinAlgError:
+            continue
+    raise LinAlgError('K_uu is not positive definite even with added jitter '
+                      f'{extra:.3g}; inducing inputs or hyperparameters are degenerate')
+
+
+def _tri_inv(L):
+    """Inverse of a lower-triangular matrix."""
+    Li, info = dtrtri(L, lower=1)
+    if info != 0:
+        raise LinAlgError('singular triangular factor')
+    return Li
+
+
+def _kuu(U, params, jitter):
+    """Return ``(K_uu, SE part)`` for the inducing inputs, jitter on the diagonal."""
+    Kse = se(U, None, params.variance, params.lengthscale)
+    K = Kse + params.bias
+    K.flat[::K.shape[0] + 1] += jitter
+    return K, Kse
+
+
+class BoundWorkspace:
+    """
+    Data statistics and (N, M) buffers reused across evaluations of the bound.
+
+    Allocating fresh (N, M) arrays on every call costs page faults comparable to the
+    arithmetic at N ~ 1,000; the optimiser therefore evaluates :func:`sparse_bound`
+    through one workspace.
+
+    Parameters
+    ----------
+    Y : array (N, D)
+        Normalised data (kept by reference, not copied).
+    n_inducing : int
+        M.
+    latent_dim : int
+        Q.
+    """
+
+    def __init__(self, Y, n_inducing, latent_dim):
+        self.Y = np.ascontiguousarray(Y, dtype=float)
+        N, D = self.Y.shape
+        M, Q = int(n_inducing), int(latent_dim)
+        self.shape = (N, D, M, Q)
+        self.ysum = self.Y.sum(axis=0)
+        self.yy = float(np.einsum('ij,ij->', self.Y, self.Y))
+        self.S = np.empty((N, M))
+        self.G = np.empty((N, M))
+        self.T = np.empty((N, M))
+        self.Za = np.empty((N, Q + 2))
+        self.ZA = np.empty((N, Q + 1))
+        self.ZA[:, Q] = 1.0
+        self.Za[:, Q + 1] = 1.0
+
+
+def _se_cross(Z, U, params, out=None, Za=None):
+    """
+    SE part of K_fu, (N, M), with one small GEMM and one exp pass.
+
+    ``log k_nm = log phi - |z_n|^2 / (2 l^2) - |u_m|^2 / (2 l^2) + z_n.u_m / l^2``
+    is built as ``[Z / l, -|z|^2 / (2 l^2), 1] @ [U / l, 1, log phi - |u|^2 / (2 l^2)]^T``
+    and clipped at ``log phi`` (the exact maximum) against round-off.
+    """
+    N, Q = Z.shape
+    M = U.shape[0]
+    inv_l = 1.0 / params.lengthscale
+    if Za is None:
+        Za = np.empty((N, Q + 2))
+        Za[:, Q + 1] = 1.0
+    np.multiply(Z, inv_l, out=Za[:, :Q])
+    Za[:, Q] = np.einsum('ij,ij->i', Za[:, :Q], Za[:, :Q])
+    Za[:, Q] *= -0.5
+    Ua = np.empty((M, Q + 2))
+    np.multiply(U, inv_l, out=Ua[:, :Q])
+    Ua[:, Q] = 1.0
+    log_phi = np.log(params.variance)
+    Ua[:, Q + 1] = log_phi - 0.5 * np.einsum('ij,ij->i', Ua[:, :Q], Ua[:, :Q])
+    K = np.matmul(Za, Ua.T, out=out)
+    np.minimum(K, log_phi, out=K)
+    np.exp(K, out=K)
+    return K
+
+
+def sparse_bound(Y, Z, U, params, *, jitter=DEFAULT_JITTER, grad=True, workspace=None):
+    """
+    Titsias' collapsed variational bound on ``log p(Y | Z)`` and its gradients.
+
+    Parameters
+    ----------
+    Y : array (N, D)
+        Normalised data (ignored when ``workspace`` is given: its Y is used).
+    Z : array (N, Q)
+        Latent points.
+    U : array (M, Q)
+        Inducing inputs.
+    params : KernelParams
+        SE variance, lengthscale, bias; ``noise`` is the Gaussian noise variance s2.
+    jitter : float
+        Added to the diagonal of K_uu (absolute; more is added if K_uu still fails to
+        factorise).
+    grad : bool
+        Also return the gradients.
+    workspace : BoundWorkspace, optional
+        Buffers for repeated evaluation with the same Y, N, M, Q.
+
+    Returns
+    -------
+    F : float
+        The bound (nats), ``<=`` the exact GPLVM log-likelihood with kernel
+        SE + bias + white(s2).
+    dZ : array (N, Q)
+        dF/dZ (only with ``grad``).
+    dU : array (M, Q)
+        dF/dU.
+    dlog : array (4,)
+        dF/d log(variance, lengthscale, bias, noise).
+
+    Notes
+    -----
+    With ``K_uu = L L^T``, ``Psi2 = K_uf K_fu``, ``P = K_uf Y``,
+    ``A A^T = L^-1 Psi2 L^-T``, ``B = I + A A^T / s2 = LB LB^T`` and
+    ``c = LB^-1 L^-1 P / s2``::
+
+        F = -ND/2 log(2 pi s2) - D sum log diag LB - |Y|^2 / (2 s2) + |c|^2 / 2
+            - D / (2 s2) (N (variance + bias) - tr(A A^T))
+
+    F depends on K_fu only through Psi2 and P, so ``dF/dK_fu = 2 K_fu dF/dPsi2 +
+    Y (dF/dP)^T``; with ``Sigma = K_uu + Psi2 / s2`` and ``v = Sigma^-1 P / s2^2``::
+
+        dF/dPsi2 = D / (2 s2) (K_uu^-1 - Sigma^-1) - s2 / 2 v v^T
+        dF/dK_uu = D / 2 (K_uu^-1 - Sigma^-1) - s2^2 / 2 v v^T
+                   - D / (2 s2) K_uu^-1 Psi2 K_uu^-1
+        dF/dP = v
+
+    K_fu = SE + bias is never stored with its bias: ``Psi2`` and ``P`` are
+    assembled from the SE part S and its column sums. The passes over (N, M) arrays
+    are one exp, three GEMMs of inner size M or D, one product and two skinny GEMMs;
+    the chain rule through K_uu reuses :func:`latent_control.kernels.kernel_grads`.
+    """
+    Z = np.asarray(Z, dtype=float)
+    U = np.asarray(U, dtype=float)
+    ws = workspace
+    if ws is None:
+        ws = BoundWorkspace(Y, U.shape[0], U.shape[1])
+    Y = ws.Y
+    N, D, M, Q = ws.shape
+    if Z.shape != (N, Q) or U.shape != (M, Q):
+        raise ValueError(f'Z must be ({N}, {Q}) and U ({M}, {Q}), got {Z.shape} and '
+                         f'{U.shape}')
+    phi, b, s2 = params.variance, params.bias, params.noise
+    l2 = params.lengthscale ** 2
+    S = _se_cross(Z, U, params, out=ws.S, Za=ws.Za)    # (N, M) SE part of K_fu
+    s = S.sum(axis=0)                      # (M,) column sums
+    Psi2 = S.T @ S                         # SYRK
+    Psi2 += b * (s[:, None] + s[None, :]) + (N * b * b)
+    P = S.T @ Y
+    P += b * ws.ysum[None, :]
+    Kuu, Kuu_se = _kuu(U, params, jitter)
+    L, _ = _chol_jittered(Kuu, jitter)
+    Linv = _tri_inv(L)
+    AAT = (Linv @ Psi2) @ Linv.T
+    B = AAT / s2
+    B.flat[::M + 1] += 1.0
+    LB = _lower_chol(B)
+    LBinv = _tri_inv(LB)
+    W1 = LBinv @ Linv                      # Sigma^-1 = W1^T W1 (Sigma = L B L^T)
+    c = (W1 @ P) / s2                      # (M, D)
+    trA = float(np.trace(AAT))
+    psi0 = N * (phi + b)
+    F = (-0.5 * N * D * (LOG2PI + np.log(s2)) - D * np.sum(np.log(np.diag(LB)))
+         - 0.5 * ws.yy / s2 + 0.5 * float(np.sum(c * c)) - 0.5 * D / s2 * (psi0 - trA))
+    if not grad:
+        return float(F)
+    Kuuinv = Linv.T @ Linv
+    Sinv = W1.T @ W1
+    v = (W1.T @ c) / s2                    # (M, D)
+    vvT = v @ v.T
+    KiPKi = Linv.T @ (AAT @ Linv)
+    Dif = Kuuinv - Sinv
+    G_P2 = (D / s2) * Dif - s2 * vvT       # 2 dF/dPsi2
+    G_uu = (0.5 * D) * Dif - (0.5 * s2 * s2) * vvT - (0.5 * D / s2) * KiPKi
+    # G_fu = K_fu (2 dF/dPsi2) + Y v^T with K_fu = S + b 1 1^T, then W = G_fu * S
+    gcol = G_P2.sum(axis=0)                # (M,) = 1^T G_P2
+    G = np.matmul(S, G_P2, out=ws.G)
+    G += np.matmul(Y, np.ascontiguousarray(v.T), out=ws.T)
+    G += b * gcol
+    sumG = float(s @ gcol + N * b * gcol.sum() + ws.ysum @ v.sum(axis=0))
+    G *= S
+    ZA = ws.ZA
+    ZA[:, :Q] = Z
+    UA = np.empty((M, Q + 1))
+    UA[:, :Q] = U
+    UA[:, Q] = 1.0
+    WU = G @ UA                            # (N, Q+1): W U and row sums
+    WtZ = G.T @ ZA                         # (M, Q+1): W^T Z and column sums
+    wa = WU[:, Q]
+    wb = WtZ[:, Q]
+    dlog = np.empty(4)
+    dlog[0] = wa.sum()
+    r2w = (wa @ np.einsum('ij,ij->i', Z, Z) + wb @ np.einsum('ij,ij->i', U, U)
+           - 2.0 * np.einsum('ij,ij->', WU[:, :Q], Z))
+    dZ = WU[:, :Q]
+    dZ -= wa[:, None] * Z
+    dZ /= l2
+    dU = (WtZ[:, :Q] - wb[:, None] * U) / l2
+    dlog[1] = r2w / l2
+    dlog[2] = b * sumG
+    dU2, dlog2 = kernel_grads(U, params, G_uu, Kse=Kuu_se)
+    dU += dU2
+    dlog[:3] += dlog2[:3]
+    G0 = -0.5 * D / s2                     # dF/d psi0
+    dlog[0] += phi * N * G0
+    dlog[2] += b * N * G0
+    ds2 = (-0.5 * N * D / s2 + 0.5 * ws.yy / s2 ** 2 + 0.5 * D / s2 ** 2 * np.sum(Sinv * Psi2)
+           - np.sum(P * v) / s2 + 0.5 * np.sum(v * (Psi2 @ v))
+           + 0.5 * D * (psi0 - trA) / s2 ** 2)
+    dlog[3] = s2 * ds2
+    return float(F), dZ, dU, dlog
+
+
+class SparsePosterior:
+    """
+    The optimal q(u) of the bound, reduced to what prediction needs.
+
+    Attributes
+    ----------
+    U : array (M, Q)
+        Inducing inputs.
+    params : KernelParams
+    alpha : array (M, D)
+        Mean weights: ``mean(z*) = k(z*, U) alpha`` (normalised units),
+        ``alpha = (K_uu + K_uf K_fu / s2)^-1 K_uf Y / s2``.
+    C : array (M, M)
+        Variance matrix ``K_uu^-1 - (K_uu + K_uf K_fu / s2)^-1``:
+        ``var(z*) = variance + bias - k*^T C k*`` (noise-free latent function).
+    """
+
+    def __init__(self, U, params, alpha, C):
+        self.U = np.ascontiguousarray(U, dtype=float)
+        self.params = params
+        self.alpha = np.ascontiguousarray(alpha, dtype=float)
+        self.C = np.ascontiguousarray(C, dtype=float)
+        self.prior_var = params.variance + params.bias
+
+    def predict(self, Zs):
+        """Mean (M*, D) and noise-free variance (M*,) at the rows of ``Zs``."""
+        Ks = cross_kernel(Zs, self.U, self.params)
+        mean = Ks @ self.alpha
+        var = self.prior_var - np.einsum('ij,ij->i', Ks @ self.C, Ks)
+        np.maximum(var, 0.0, out=var)
+        return mean, var
+
+    def predict_with_grad(self, z):
+        """Mean (D,), variance, dmean/dz (D, Q), dvar/dz (Q,) at one point z (Q,)."""
+        p = self.params
+        kse = se(z[None, :], self.U, p.variance, p.lengthscale)[0]
+        k = kse + p.bias
+        dk = (kse / p.lengthscale ** 2)[:, None] * (self.U - z[None, :])   # (M, Q)
+        Ck = self.C @ k
+        mean = k @ self.alpha
+        var = max(self.prior_var - float(k @ Ck), 0.0)
+        return mean, var, self.alpha.T @ dk, -2.0 * (Ck @ dk)
+
+
+def sparse_posterior(Y, Z, U, params, *, jitter=DEFAULT_JITTER):
+    """
+    Build the :class:`SparsePosterior` of the bound at (Z, U, params).
+
+    Parameters
+    ----------
+    Y : array (N, D)
+        Normalised data.
+    Z : array (N, Q)
+    U : array (M, Q)
+    params : KernelParams
+    jitter : float
+
+    Returns
+    -------
+    SparsePosterior
+        Cost O(N M^2 + N M D).
+    """
+    M = U.shape[0]
+    s2 = params.noise
+    Kfu = cross_kernel(Z, U, params)
+    Kuu, _ = _kuu(U, params, jitter)
+    L, _ = _chol_jittered(Kuu, jitter)
+    eye = np.eye(M)
+    Linv = solve_triangular(L, eye, lower=True, check_finite=False)
+    At = Linv @ Kfu.T
+    B = At @ At.T / s2
+    B.flat[::M + 1] += 1.0
+    LB = cholesky(B, lower=True, check_finite=False)
+    LBinv = solve_triangular(LB, eye, lower=True, check_finite=False)
+    # alpha = L^-T B^-1 A Y / s2;  C = L^-T (I - B^-1) L^-1
+    W = LBinv @ Linv                       # (M, M)
+    alpha = W.T @ (LBinv @ (At @ Y)) / s2
+    C = Linv.T @ Linv - W.T @ W
+    C = 0.5 * (C + C.T)
+    return SparsePosterior(U, params, alpha, C)
+
+
+def kmeans_inducing(Z, n_inducing, *, rng=None, n_iter=10):
+    """
+    Inducing inputs by k-means++ seeding and a few Lloyd iterations.
+
+    Parameters
+    ----------
+    Z : array (N, Q)
+        Latent points.
+    n_inducing : int
+        M (at most N; ``M = N`` returns a copy of Z).
+    rng : numpy.random.Generator or int or None
+    n_iter : int
+        Lloyd iterations (each O(N M Q)).
+
+    Returns
+    -------
+    U : array (M, Q)
+    """
+    Z = np.asarray(Z, dtype=float)
+    N = Z.shape[0]
+    M = int(n_inducing)
+    if M >= N:
+        return Z.copy()
+    rng = _as_rng(rng)
+    centres = np.empty((M, Z.shape[1]))
+    centres[0] = Z[rng.integers(N)]
+    d2 = np.sum((Z - centres[0]) ** 2, axis=1)
+    for m in range(1, M):
+        total = d2.sum()
+        if total <= 0.0:
+            idx = rng.integers(N)
+        else:
+            idx = int(np.searchsorted(np.cumsum(d2), rng.random() * total))
+            idx = min(idx, N - 1)
+        centres[m] = Z[idx]
+        np.minimum(d2, np.sum((Z - centres[m]) ** 2, axis=1), out=d2)
+    for _ in range(n_iter):
+        _, label = cKDTree(centres).query(Z)
+        counts = np.bincount(label, minlength=M)
+        sums = np.zeros_like(centres)
+        np.add.at(sums, label, Z)
+        full = counts > 0
+        centres[full] = sums[full] / counts[full, None]
+    return centres
+
+
+def _as_rng(rng):
+    if rng is None:
+        return np.random.default_rng(0)
+    if isinstance(rng, np.random.Generator):
+        return rng
+    if isinstance(rng, numbers.Integral):
+        return np.random.default_rng(int(rng))
+    raise ValueError(f'rng must be a numpy.random.Generator, an int or None, got {rng!r}')
+
+
+class SparseMLEncoder:
+    """
+    ``ml`` encoder of a sparse model: the GPLVM's batched LM on the sparse predictor.
+
+    :class:`latent_control.encoders.MLEncoder` evaluates ``mu(z) = k(z, B) W`` for a
+    basis B; for the sparse model the basis is the M inducing inputs (weights
+    ``alpha`` (M, D), variance matrix ``C``) while the starting point is still the
+    latent point of the nearest *training* posture, found here and passed as ``z0``.
+
+    Parameters
+    ----------
+    Z : array (N, Q)
+        Training latent points (starting points).
+    Yn : array (N, D)
+        Normalised training postures (nearest-neighbour search).
+    posterior : SparsePosterior
+    **options
+        ``max_iter``, ``tol`` of the MLEncoder (``n_starts`` must be 1).
+    """
+
+    def __init__(self, Z, Yn, posterior, **options):
+        from latent_control.encoders import MLEncoder
+        if int(options.get('n_starts', 1)) != 1:
+            raise ValueError('the sparse ml encoder supports n_starts=1 only')
+        options.pop('n_starts', None)
+        self.Z = np.asarray(Z, dtype=float)
+        self._ml = MLEncoder(posterior.U, Yn, posterior.alpha, posterior.C, posterior.params,
+                             **options)
+        self.max_iter = self._ml.max_iter
+        self.tol = self._ml.tol
+
+    @property
+    def last_residual_(self):
+        """Return ``|y* - mu(z*)|^2 / D`` (M,) of the last ``encode``."""
+        return self._ml.last_residual_
+
+    @property
+    def last_objective_(self):
+        """Return the eq. 5.4 objective (M,) of the last ``encode``."""
+        return self._ml.last_objective_
+
+    def encode(self, Yn, z0=None):
+        """Encode normalised postures (D,) or (M, D) -> (M, Q)."""
+        Yn = np.atleast_2d(np.asarray(Yn, dtype=float))
+        if z0 is None:
+            _, idx = self._ml._tree.query(Yn)
+            z0 = self.Z[np.asarray(idx).ravel()]
+        return self._ml.encode(Yn, z0=z0)
+
+    def state(self):
+        """Return (header, arrays); rebuilt from the model on load."""
+        return {'type': 'SparseMLEncoder', 'max_iter': self.max_iter, 'tol': self.tol}, {}
+
+
+class _SubsetView:
+    """The few attributes ``make_bootstrap_encoder`` reads, on a subset of the data."""
+
+    def __init__(self, model, idx):
+        self.latent_ = model.latent_[idx]
+        self._Yn = model._Yn[idx]
+        self.predict_normalised = model.predict_normalised
+
+
+class SparseGPLVM(GPLVM):
+    """
+    GPLVM with M inducing inputs, fitted by maximising Titsias' variational bound.
+
+    Same public API as :class:`latent_control.gplvm.GPLVM` (every keyword of its
+    constructor is accepted and means the same: ``init``, ``seed``, ``rng``,
+    ``kernel``, ``fixed``, ``latent_prior``, ``inv_lengthscale_prior``, ``normalise``,
+    ``unwrap``, ``template_prior``, ``back_constraints``, ``dynamics``, ...), with the
+    exact likelihood of eq. 3.8 replaced by the bound of :func:`sparse_bound`. The
+    kernel's ``noise`` is the Gaussian noise variance of the bound.
+
+    Parameters
+    ----------
+    latent_dim : int
+        Q.
+    n_inducing : int
+        M, the number of inducing inputs (default 100; ``min(M, N)`` is used).
+    inducing : str or array (M, Q)
+        Initial inducing inputs: ``'kmeans'`` (default; k-means++ on the initial
+        latent points), ``'subset'`` (a random subset of them) or an array.
+    optimise_inducing : bool
+        Optimise the inducing inputs with Z and the hyperparameters (default True).
+    jitter : float
+        Diagonal added to K_uu (default 1e-6; GPy's VarDTC uses 1e-8).
+    encoder_points : int
+        The ``gp`` and ``gp+ml`` encoders are GP regressions with an N x N kernel; on
+        more than ``encoder_points`` postures (default 1000) they are trained on a
+        random subset of that size (the ``ml`` and ``ll`` encoders use all points).
+    max_dense_init : int
+        ``init='mds' | 'isomap' | 'best'`` build N x N matrices; above this N
+        (default 5000) they raise ``ValueError`` (use ``'pca'``).
+    **settings
+        The keyword settings of :class:`latent_control.gplvm.GPLVM`.
+
+    Attributes (after ``fit``, besides those of GPLVM)
+    ---------------------------------------------------
+    inducing_ : array (M, Q)
+        Fitted inducing inputs.
+    posterior_ : SparsePosterior
+        The optimal q(u) used for prediction.
+
+    Notes
+    -----
+    ``log_likelihood(include_priors=False)`` is the bound (a lower bound on the
+    exact eq. 3.8 value at the same latent points and hyperparameters);
+    ``include_priors=True`` adds the log priors exactly as GPLVM does. ``decode``
+    returns the mean of the optimal variational posterior and the variance of the
+    noise-free latent function in normalised units. Per ``fit`` iteration the cost
+    is O(N M^2 + N M D) time and O(N M + N D) memory.
+    """
+
+    def __init__(self, latent_dim=2, *, n_inducing=100, inducing='kmeans',
+                 optimise_inducing=True, jitter=DEFAULT_JITTER, encoder_points=1000,
+                 max_dense_init=5000, **settings):
+        super().__init__(latent_dim, **settings)
+        if isinstance(n_inducing, bool) or not isinstance(n_inducing, numbers.Integral) \
+                or n_inducing < 1:
+            raise ValueError(f'n_inducing must be a positive int, got {n_inducing!r}')
+        self.n_inducing = int(n_inducing)
+        if isinstance(inducing, str):
+            if inducing not in ('kmeans', 'subset'):
+                raise ValueError("inducing must be 'kmeans', 'subset' or an (M, Q) array, "
+                                 f'got {inducing!r}')
+        else:
+            inducing = np.array(inducing, dtype=float)
+            if inducing.ndim != 2 or inducing.shape[1] != self.latent_dim \
+                    or not np.all(np.isfinite(inducing)):
+                raise ValueError(f'inducing array must be finite with shape (M, Q) = (M, '
+                                 f'{self.latent_dim}), got {inducing.shape}')
+        self.inducing = inducing
+        self.optimise_inducing = bool(optimise_inducing)
+        jitter = float(jitter)
+        if not np.isfinite(jitter) or jitter < 0:
+            raise ValueError(f'jitter must be a finite float >= 0, got {jitter}')
+        self.jitter = jitter
+        self.encoder_points = int(encoder_points)
+        if self.encoder_points < 3:
+            raise ValueError(f'encoder_points must be >= 3, got {encoder_points}')
+        self.max_dense_init = int(max_dense_init)
+
+    def settings(self):
+        """Return the constructor settings as a JSON-serialisable dict."""
+        s = super().settings()
+        s.update({'n_inducing': self.n_inducing,
+                  'inducing': self.inducing if isinstance(self.inducing, str) else 'array',
+                  'optimise_inducing': self.optimise_inducing, 'jitter': self.jitter,
+                  'encoder_points': self.encoder_points,
+                  'max_dense_init': self.max_dense_init})
+        return s
+
+    # ------------------------------------------------------------------ objective
+    def _unpack(self, x):
+        n_lat = self._n_latent_params
+        lat = x[:n_lat]
+        n_u = self._n_u_params
+        if n_u:
+            U = x[n_lat:n_lat + n_u].reshape(-1, self.latent_dim)
+        else:
+            U = self._U0
+        theta = self._theta0.copy()
+        theta[self._free] = x[n_lat + n_u:]
+        if self._param is None:
+            Z = lat.reshape(-1, self.latent_dim)
+        else:
+            Z = np.asarray(self._param.latent(lat), dtype=float)
+        return lat, Z, U, theta
+
+    def _sparse_terms(self, Z, U, theta):
+        """Return (-bound, prior term, dZ, dU, dtheta) of the objective to minimise."""
+        params = KernelParams.from_log(theta)
+        F, dZ, dU, dlog = sparse_bound(None, Z, U, params, jitter=self.jitter,
+                                       workspace=self._ws)
+        nll = -F
+        dZ = -dZ
+        dU = -dU
+        dlog = -dlog
+        prior = 0.0
+        for p in self._priors:
+            v, g = p.value_and_grad(Z)
+            prior += float(v)
+            dZ += g
+        if self.inv_lengthscale_prior is not None:
+            v, g = _inv_lengthscale_prior(theta[1], *self.inv_lengthscale_prior)
+            prior += float(v)
+            dlog[1] += g
+        return nll, prior, dZ, dU, dlog
+
+    def _fun(self, x):
+        lat, Z, U, theta = self._unpack(x)
+        try:
+            nll, prior, dZ, dU, dlog = self._sparse_terms(Z, U, theta)
+        except (np.linalg.LinAlgError, ValueError, FloatingPointError):
+            self._n_failures += 1
+            return 1e300, np.zeros_like(x)
+        f = nll + prior
+        if not np.isfinite(f):
+            self._n_failures += 1
+            return 1e300, np.zeros_like(x)
+        g = self._grad_buf
+        n_lat = self._n_latent_params
+        if self._param is None:
+            g[:n_lat] = dZ.ravel()
+        else:
+            g[:n_lat] = np.asarray(self._param.grad(lat, dZ), dtype=float).ravel()
+        n_u = self._n_u_params
+        if n_u:
+            g[n_lat:n_lat + n_u] = dU.ravel()
+        g[n_lat + n_u:] = dlog[self._free]
+        return f, g.copy()
+
+    # ------------------------------------------------------------------ fitting
+    def fit(self, Y, sequences=None, max_iter=500, *, max_fun=None):
+        """
+        Fit latent points, inducing inputs and hyperparameters (bound maximisation).
+
+        Parameters
+        ----------
+        Y : array (N, D)
+            Postures (joint angles, rad); N >= 3, D > latent_dim, finite.
+        sequences : array (N,) of int, optional
+            Sequence id of each row.
+        max_iter : int
+            Maximum L-BFGS-B iterations (0: evaluated at the initial point).
+        max_fun : int, optional
+            Maximum objective evaluations (default ``max(15000, 2 max_iter)``).
+
+        Returns
+        -------
+        self
+        """
+        if isinstance(max_iter, bool) or not isinstance(max_iter, numbers.Integral) \
+                or max_iter < 0:
+            raise ValueError(f'max_iter must be a non-negative int, got {max_iter!r}')
+        Yraw, Yn, mean, scale, sequences = self._prepare(Y, sequences)
+        N = Yn.shape[0]
+        dense = (self.init in ('mds', 'isomap', 'best')) if isinstance(self.init, str) \
+            else False
+        if dense and N > self.max_dense_init:
+            raise ValueError(f'init={self.init!r} needs N x N matrices; N = {N} exceeds '
+                             f"max_dense_init = {self.max_dense_init}: use init='pca'")
+        if isinstance(self.init, str) and self.init == 'best':
+            return self._fit_best(Y, sequences, max_iter, max_fun)
+        t0 = time.perf_counter()
+        self.mean_, self.scale_ = mean, scale
+        self.sequences_ = sequences
+        self._Yn = Yn
+        self._YYT = None
+        init = self.init
+        self.init_used_ = init if isinstance(init, str) else 'array'
+        Z0 = self._initial_latent(init, Yn, sequences)
+        Z0, self.n_duplicates_ = self._jitter_duplicates(Yn, Z0)
+        self._priors = self._build_priors(Yn, sequences)
+        self._param = self._build_parametrisation(Yn)
+        if self._param is None:
+            lat0 = Z0.ravel()
+        else:
+            lat0 = np.asarray(self._param.initial_params(Z0), dtype=float).ravel()
+            if lat0.shape != (int(self._param.n_params),):
+                raise RuntimeError('back-constraint initial_params has the wrong size')
+        U0 = self._initial_inducing(Z0)
+        self._U0 = U0
+        self._ws = BoundWorkspace(Yn, U0.shape[0], self.latent_dim)
+        self._n_latent_params = lat0.size
+        self._n_u_params = U0.size if self.optimise_inducing else 0
+        self._theta0 = self.kernel.to_log()
+        self._free = self._free_mask()
+        self._jitter_max = 0.0
+        self._n_failures = 0
+        parts = [lat0, U0.ravel()] if self.optimise_inducing else [lat0]
+        x0 = np.concatenate(parts + [self._theta0[self._free]])
+        self._grad_buf = np.empty_like(x0)
+        self.n_iter_ = 0
+        self.n_fev_ = 0
+        self.converged_ = False
+        self.message_ = 'max_iter=0: not optimised'
+        x = x0
+        if max_iter > 0:
+            bounds = [(None, None)] * (lat0.size + self._n_u_params) + \
+                [b for b, f in zip(_LOG_BOUNDS, self._free) if f]
+            opts = {'maxiter': int(max_iter), 'ftol': self.tol, 'gtol': 1e-6,
+                    'maxfun': int(max_fun) if max_fun is not None else max(15000,
+                                                                           2 * max_iter),
+                    'maxcor': 20}
+            res = minimize(self._fun, x0, jac=True, method='L-BFGS-B', bounds=bounds,
+                           options=opts)
+            x = res.x
+            self.n_iter_ = int(res.nit)
+            self.n_fev_ = int(res.nfev)
+            msg = res.message.decode() if isinstance(res.message, bytes) else str(res.message)
+            self.message_ = msg
+            self.converged_ = bool(res.success)
+        lat, Z, U, theta = self._unpack(x)
+        self._latent_params = np.array(lat, dtype=float)
+        self.latent_ = np.array(Z, dtype=float)
+        self.inducing_ = np.array(U, dtype=float)
+        self.kernel_ = KernelParams.from_log(theta)
+        self._finalise()
+        self.fit_time_ = time.perf_counter() - t0
+        return self
+
+    def _initial_inducing(self, Z0):
+        Q = self.latent_dim
+        if isinstance(self.inducing, np.ndarray):
+            U0 = self.inducing.copy()
+            if U0.shape[1] != Q:
+                raise ValueError(f'inducing array must have Q = {Q} columns, got {U0.shape}')
+            return U0
+        M = min(self.n_inducing, Z0.shape[0])
+        if self.inducing == 'subset':
+            idx = np.sort(self._rng.choice(Z0.shape[0], size=M, replace=False))
+            return Z0[idx].copy()
+        return kmeans_inducing(Z0, M, rng=self._rng)
+
+    def _finalise(self):
+        """Evaluate the bound and build the prediction state at the fitted point."""
+        if getattr(self, '_ws', None) is None:
+            self._ws = BoundWorkspace(self._Yn, self.inducing_.shape[0], self.latent_dim)
+        if getattr(self, '_priors', None) is None:
+            self._priors = self._build_priors(self._Yn, self.sequences_)
+        nll, prior, _, _, _ = self._sparse_terms(self.latent_, self.inducing_,
+                                                 self.kernel_.to_log())
+        self._nll = nll
+        self._prior_value = prior
+        self.jitter_ = self.jitter
+        self._ws = None                        # release the (N, M) buffers
+        self.posterior_ = sparse_posterior(self._Yn, self.latent_, self.inducing_,
+                                           self.kernel_, jitter=self.jitter)
+        self._set_sparse_state()
+        self._encoders = {}
+        self._fitted = True
+
+    def _set_sparse_state(self):
+        post = self.posterior_
+        p = self.kernel_
+        self._alpha = post.alpha                   # (M, D) normalised units
+        self._alpha_y = post.alpha * self.scale_   # Y units
+        self._C = post.C
+        self._U = post.U
+        self._Usq = np.einsum('ij,ij->i', post.U, post.U)
+        self._half_inv_l2 = -0.5 / p.lengthscale ** 2
+        self._kss = p.variance + p.bias
+        self._mean_y = self.mean_ + p.bias * self._alpha_y.sum(axis=0)
+        self._mean_n = p.bias * self._alpha.sum(axis=0)
+
+    # ------------------------------------------------------------------ decoding
+    def _kse_u(self, Z):
+        """SE part of k(Z, U), (M*, M)."""
+        d2 = Z @ self._U.T
+        d2 *= -2.0
+        d2 += self._Usq
+        d2 += np.einsum('ij,ij->i', Z, Z)[:, None]
+        np.maximum(d2, 0.0, out=d2)
+        d2 *= self._half_inv_l2
+        np.exp(d2, out=d2)
+        d2 *= self.kernel_.variance
+        return d2
+
+    def _var(self, kse):
+        ks = kse + self.kernel_.bias
+        var = self._kss - np.einsum('ij,ij->i', ks @ self._C, ks)
+        np.maximum(var, 0.0, out=var)
+        return var
+
+    def decode(self, Z):
+        """
+        Predictive mean and variance at latent points.
+
+        Parameters
+        ----------
+        Z : array (Q,) or (M, Q)
+            Latent point(s).
+
+        Returns
+        -------
+        mean : array (M, D)
+            Postures in the units of Y: ``k(z, U) alpha`` de-normalised.
+        var : array (M,)
+            ``k(z, z) - k(z, U) C k(U, z)`` (normalised units, noise-free latent
+            function; see :class:`SparsePosterior`).
+        """
+        self._check_fitted()
+        Z = self._latent_2d(Z)
+        kse = self._kse_u(Z)
+        mean = kse @ self._alpha_y
+        mean += self._mean_y
+        return mean, self._var(kse)
+
+    def decode_with_grad(self, z):
+        """
+        Predictive mean and variance at one latent point with their gradients.
+
+        Parameters
+        ----------
+        z : array (Q,)
+
+        Returns
+        -------
+        mean : array (D,)
+            Posture in Y units.
+        var : float
+            Predictive variance (normalised units).
+        dmean : array (D, Q)
+            d mean / d z (Y units per latent unit).
+        dvar : array (Q,)
+        """
+        self._check_fitted()
+        z = np.asarray(z, dtype=float)
+        if z.shape != (self.latent_dim,):
+            raise ValueError(f'z must have shape (Q,) = ({self.latent_dim},), got {z.shape}')
+        kse = self._kse_u(z[None, :])[0]
+        ks = kse + self.kernel_.bias
+        dk = (kse * (2.0 * self._half_inv_l2))[:, None] * (z[None, :] - self._U)
+        mean = kse @ self._alpha_y + self._mean_y
+        v = self._C @ ks
+        var = float(self._kss - ks @ v)
+        return mean, max(var, 0.0), self._alpha_y.T @ dk, -2.0 * (v @ dk)
+
+    def predict_normalised(self, Z):
+        """Return the predictive mean (M, D) in normalised units and var (M,)."""
+        self._check_fitted()
+        Z = self._latent_2d(Z)
+        kse = self._kse_u(Z)
+        return kse @ self._alpha + self._mean_n, self._var(kse)
+
+    # ------------------------------------------------------------------ encoding
+    def _encoder_subset(self):
+        N = self.latent_.shape[0]
+        if N <= self.encoder_points:
+            return np.arange(N)
+        rng = np.random.default_rng(0 if self.seed is None else self.seed)
+        return np.sort(rng.choice(N, size=self.encoder_points, replace=False))
+
+    def encoder(self, method='gp'):
+        """Return the (cached) encoder object for ``method`` (see ``encode``)."""
+        self._check_fitted()
+        if method not in ENCODERS:
+            raise ValueError(f'method must be one of {ENCODERS}, got {method!r}')
+        enc = self._encoders.get(method)
+        if enc is not None:
+            return enc
+        from latent_control import encoders
+        opts = dict(self.encoder_options.get(method, {}))
+        if method == 'bc':
+            if self._param is None:
+                raise ValueError("method='bc' needs a model fitted with back_constraints")
+            enc = encoders.BackConstraintEncoder(self._param, self._latent_params)
+        elif method == 'gp':
+            idx = self._encoder_subset()
+            enc = encoders.GPEncoder(self._Yn[idx], self.latent_[idx], **opts)
+        elif method == 'ml':
+            enc = SparseMLEncoder(self.latent_, self._Yn, self.posterior_, **opts)
+        elif method == 'll':
+            enc = encoders.LLEncoder(self._Yn, self.latent_, **opts)
+        else:
+            ml = SparseMLEncoder(self.latent_, self._Yn, self.posterior_,
+                                 **opts.pop('ml_options', {}))
+            view = _SubsetView(self, self._encoder_subset())
+            enc = encoders.make_bootstrap_encoder(view, ml, rng=self._rng, **opts)
+        self._encoders[method] = enc
+        return enc
+
+    # ------------------------------------------------------------------ persistence
+    def _state(self):
+        header = {
+            'class': 'SparseGPLVM',
+            'settings': self.settings(),
+            'kernel': self.kernel_.as_dict(),
+            'fit': {'n_iter': self.n_iter_, 'n_fev': self.n_fev_,
+                    'converged': self.converged_, 'message': self.message_,
+                    'n_duplicates': self.n_duplicates_, 'init_used': self.init_used_,
+                    'nll': self._nll, 'prior': self._prior_value,
+                    'init_scores': getattr(self, 'init_scores_', None)},
+            'has_sequences': self.sequences_ is not None,
+            'encoders': {},
+        }
+        arrays = {'latent': self.latent_, 'inducing': self.inducing_, 'Yn': self._Yn,
+                  'mean': self.mean_, 'scale': self.scale_, 'alpha': self._alpha,
+                  'C': self._C, 'latent_params': self._latent_params}
+        if self.sequences_ is not None:
+            arrays['sequences'] = np.asarray(self.sequences_, dtype=np.int64)
+        for name, enc in self._encoders.items():
+            if name == 'bc':
+                continue
+            h, a = enc.state()
+            header['encoders'][name] = h
+            for key, value in a.items():
+                arrays[f'encoder.{name}.{key}'] = value
+        return header, arrays
+
+    def save(self, path):
+        """
+        Write the fitted model (and every encoder built so far) to ``path``.
+
+        :mod:`latent_control.model_file` kind ``'sparse_gplvm'`` (version 1): header
+        keys ``class``, ``settings``, ``kernel``, ``fit``, ``has_sequences``,
+        ``encoders``; arrays ``latent`` (N, Q), ``inducing`` (M, Q), ``Yn`` (N, D),
+        ``mean``/``scale`` (D,), ``alpha`` (M, D), ``C`` (M, M), ``latent_params``,
+        optional ``sequences`` (N,) and ``encoder.<method>.<name>``. No N x N array.
+        """
+        self._check_fitted()
+        header, arrays = self._state()
+        model_file.save_arrays(path, FORMAT_KIND, header, arrays)
+
+    @classmethod
+    def load(cls, path):
+        """Load a model written by :meth:`save` (raises ``ModelFileError`` if invalid)."""
+        header, arrays = model_file.load_arrays(path, FORMAT_KIND)
+        try:
+            return cls._from_state(header, arrays)
+        except (KeyError, TypeError, ValueError) as exc:
+            if isinstance(exc, model_file.ModelFileError):
+                raise
+            raise model_file.ModelFileError(f'{path}: inconsistent sparse GPLVM model file: '
+                                            f'{exc!r}') from exc
+
+    @classmethod
+    def _from_state(cls, header, arrays):
+        s = dict(header['settings'])
+        init = s.pop('init')
+        inducing = s.pop('inducing')
+        if s.get('inv_lengthscale_prior') is not None:
+            s['inv_lengthscale_prior'] = tuple(s['inv_lengthscale_prior'])
+        s['best_inits'] = tuple(s['best_inits'])
+        U = np.asarray(arrays['inducing'], dtype=float)
+        model = cls(init=init if init != 'array' else np.zeros((1, 1)),
+                    inducing=inducing if inducing != 'array' else U, **s)
+        if init == 'array':
+            model.init = None
+        Z = np.asarray(arrays['latent'], dtype=float)
+        Yn = np.asarray(arrays['Yn'], dtype=float)
+        N, Q = Z.shape
+        D = Yn.shape[1]
+        if Q != model.latent_dim or Yn.shape[0] != N or U.ndim != 2 or U.shape[1] != Q:
+            raise ValueError('latent/inducing/Yn shapes do not match the settings')
+        M = U.shape[0]
+        alpha = np.asarray(arrays['alpha'], dtype=float)
+        C = np.asarray(arrays['C'], dtype=float)
+        if alpha.shape != (M, D) or C.shape != (M, M):
+            raise ValueError('alpha/C shapes do not match the inducing inputs')
+        model.latent_ = Z
+        model.inducing_ = U
+        model._Yn = Yn
+        model._YYT = None
+        model.mean_ = np.asarray(arrays['mean'], dtype=float)
+        model.scale_ = np.asarray(arrays['scale'], dtype=float)
+        if model.mean_.shape != (D,) or model.scale_.shape != (D,):
+            raise ValueError('mean/scale shapes do not match the data')
+        model.sequences_ = arrays.get('sequences')
+        model.kernel_ = KernelParams(**header['kernel'])
+        fit = header['fit']
+        model.n_iter_ = int(fit['n_iter'])
+        model.n_fev_ = int(fit['n_fev'])
+        model.converged_ = bool(fit['converged'])
+        model.message_ = str(fit['message'])
+        model.jitter_ = model.jitter
+        model.n_duplicates_ = int(fit['n_duplicates'])
+        model.init_used_ = fit['init_used']
+        if fit.get('init_scores') is not None:
+            model.init_scores_ = fit['init_scores']
+        model._nll = float(fit['nll'])
+        model._prior_value = float(fit['prior'])
+        model._latent_params = np.asarray(arrays['latent_params'], dtype=float)
+        model._param = model._build_parametrisation(Yn)
+        model._priors = None
+        model.posterior_ = SparsePosterior(U, model.kernel_, alpha, C)
+        model._set_sparse_state()
+        model._encoders = {}
+        model._fitted = True
+        from latent_control import encoders
+        for name, h in header.get('encoders', {}).items():
+            prefix = f'encoder.{name}.'
+            a = {k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)}
+            if h.get('type') == 'SparseMLEncoder':
+                enc = SparseMLEncoder(Z, Yn, model.posterior_, max_iter=h['max_iter'],
+                                      tol=h['tol'])
+            else:
+                enc = encoders.encoder_from_state(name, model, h, a)
+            model._encoders[name] = enc
+        return model
+
+
+def make_gplvm(latent_dim=2, *, n_points=None, sparse=None, **settings):
+    """
+    Build the exact GPLVM or the sparse model, by choice or by data size.
+
+    Parameters
+    ----------
+    latent_dim : int
+    n_points : int, optional
+        N of the data to be fitted; with ``sparse=None`` the sparse model is chosen
+        for ``N > SPARSE_ABOVE`` (2,000: the exact model's O(N^3) iteration takes
+        about 1 s there and its N x N matrices 32 MB each).
+    sparse : None, bool or dict
+        None: automatic by ``n_points`` (exact when unknown); False: exact;
+        True or a dict of :class:`SparseGPLVM` settings (e.g. ``{'n_inducing': 50}``):
+        sparse.
+    **settings
+        Keyword settings shared by both classes.
+
+    Returns
+    -------
+    GPLVM or SparseGPLVM
+        Unfitted.
+    """
+    if sparse is None:
+        sparse = n_points is not None and int(n_points) > SPARSE_ABOVE
+    if sparse is False:
+        return GPLVM(latent_dim, **settings)
+    opts = {} if sparse is True else dict(sparse)
+    return SparseGPLVM(latent_dim, **settings, **opts)
