@@ -143,3 +143,68 @@ def test_wrong_latent_shape():
     prior = TemplatePrior(np.repeat([0, 1], 4), 2)
     with pytest.raises(ValueError, match=r'Z must have shape \(N, Q\) = \(8, 2\)'):
         prior.value_and_grad(np.zeros((8, 3)))
+
+
+def _sequence_data(S=5, T=15, D=7, seed=0):
+    """S sequences of T postures on a smooth 2-D (time, style) manifold in D dims."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0, 1, T)
+    W = rng.standard_normal((3, D))
+    Y = np.concatenate([
+        np.tanh(np.stack([np.sin(2.5 * t + a), np.cos(1.5 * t) * (1 + a), a * t ** 2], 1) @ W)
+        for a in np.linspace(0, 1, S)])
+    return Y, np.repeat(np.arange(S), T)
+
+
+def _interleave(seq, rng):
+    """Row order that interleaves the sequences but keeps time order inside each."""
+    slots = rng.permutation(len(seq))
+    order = np.empty(len(seq), int)
+    for label in np.unique(seq):
+        rows = np.flatnonzero(seq == label)
+        order[np.sort(slots[rows])] = rows
+    return order
+
+
+def test_project_gives_translated_copies_with_the_same_means():
+    rng = np.random.default_rng(4)
+    seq = np.repeat([0, 1, 2], 6)[_interleave(np.repeat([0, 1, 2], 6), rng)]
+    prior = TemplatePrior(seq, 2)
+    Z = rng.standard_normal((18, 2))
+    P = prior.project(Z)
+    np.testing.assert_allclose(prior.deviation(P), 0.0, atol=1e-12)
+    for label in range(3):
+        rows = seq == label
+        np.testing.assert_allclose(P[rows].mean(0), Z[rows].mean(0), atol=1e-12)
+    assert prior.value_and_grad(P)[0] < prior.value_and_grad(Z)[0]
+
+
+@pytest.mark.parametrize('seed', [0, 1, 2])
+def test_tmp_gplvm_from_random_init_gives_translated_copies(seed):
+    gplvm = pytest.importorskip('latent_control.gplvm')
+    initialisations = pytest.importorskip('latent_control.initialisations')
+    Y, seq = _sequence_data()
+    order = _interleave(seq, np.random.default_rng(seed))   # rows of sequences interleaved
+    Y, seq = Y[order], seq[order]
+    prior = TemplatePrior(seq, 2, sigma2=1e-3)
+    Yn = (Y - Y.mean(0)) / Y.std(0)
+    Z0 = initialisations.initialise('random', Yn, 2, rng=np.random.default_rng(seed))
+    tmp = gplvm.GPLVM(2, init=prior.project(Z0), template_prior=True).fit(Y, seq, 300)
+    raw = gplvm.GPLVM(2, init=Z0, template_prior=True).fit(Y, seq, 300)
+    plain = gplvm.GPLVM(2, init=Z0).fit(Y, seq, 300)
+    dev_tmp, dev_raw = prior.deviation(tmp.latent_), prior.deviation(raw.latent_)
+    dev_plain = prior.deviation(plain.latent_)
+    # template: a diagonal of half width 1 per axis (RMS 0.82 from its centre);
+    # sigma_T = 0.032 per axis gives an expected deviation of about 0.045
+    assert dev_tmp.max() < 0.2, dev_tmp
+    assert dev_raw.max() < 0.2, dev_raw          # near copies even from the raw start
+    assert dev_plain.min() > 2 * dev_tmp.max(), (dev_plain, dev_tmp)
+    # the sequences are separated by a fair part of the kernel lengthscale
+    b = prior.translations(tmp.latent_)
+    gaps = np.linalg.norm(b[:, None] - b[None], axis=-1)[np.triu_indices(5, 1)]
+    assert tmp.kernel_.lengthscale > 0.3
+    assert gaps.min() > 0.1 * tmp.kernel_.lengthscale, gaps
+    # and the model still represents the data
+    mean, _ = tmp.decode(tmp.latent_)
+    nmse = np.sum((mean - Y) ** 2) / np.sum((Y - Y.mean(0)) ** 2)
+    assert nmse < 1e-3, nmse
