@@ -29,6 +29,7 @@ directory, flushed and ``fsync``-ed, renamed over the target with ``os.replace``
 and the directory is ``fsync``-ed. A reader (or a restarted recorder) therefore
 sees either the previous complete file or the new complete file, never a mix;
 a crash loses at most the changes made since the last completed :func:`save`.
+
 """
 
 import json
@@ -80,6 +81,7 @@ def atomic_write_npz(path, arrays):
     ------
     ValueError
         If an array has dtype object.
+
     """
     path = Path(path)
     for key, value in arrays.items():
@@ -109,12 +111,14 @@ def backup_path(path, now=None):
     Parameters
     ----------
     path : str or pathlib.Path
+        The file to back up.
     now : float or None
         Unix time (default: now).
 
     Returns
     -------
     pathlib.Path
+
     """
     path = Path(path)
     stamp = time.strftime('%Y%m%dT%H%M%SZ', time.gmtime(time.time() if now is None else now))
@@ -141,6 +145,7 @@ class Dataset:
     joint_names : list of str or None
     open_sequence : int or None
         Id of the sequence being recorded, or None.
+
     """
 
     def __init__(self, joint_names=None):
@@ -185,7 +190,7 @@ class Dataset:
 
     @property
     def n_keyframes(self):
-        """Number of keyframe rows."""
+        """Return the number of keyframe rows."""
         return int(np.count_nonzero(self.sequences == KEYFRAME))
 
     @property
@@ -195,7 +200,7 @@ class Dataset:
         return ids[ids != KEYFRAME]
 
     def sequence_length(self, sequence_id):
-        """Number of postures in sequence ``sequence_id``."""
+        """Return the number of postures in sequence ``sequence_id``."""
         return int(np.count_nonzero(self.sequences == int(sequence_id)))
 
     def summary(self):
@@ -207,7 +212,7 @@ class Dataset:
 
     def training_arrays(self):
         """
-        The data a model is fitted on.
+        Return the data a model is fitted on.
 
         Returns
         -------
@@ -216,6 +221,7 @@ class Dataset:
         sequences : numpy.ndarray, shape (N,), int, or None
             None when every row is a keyframe; else the sequence ids, with each
             keyframe given a fresh id of its own (a sequence of length one).
+
         """
         Y = np.array(self.postures, dtype=float)
         seq = np.array(self.sequences, dtype=np.int64)
@@ -235,6 +241,7 @@ class Dataset:
         ------
         ValueError
             If the names are empty, duplicated, or differ from the fixed ones.
+
         """
         names = [str(n) for n in joint_names]
         if not names:
@@ -243,7 +250,7 @@ class Dataset:
             raise ValueError(f'joint_names contain duplicates: {names}')
         if self.joint_names is not None:
             if names != self.joint_names:
-                raise ValueError(f'joint_names {names} differ from the data set\'s '
+                raise ValueError(f'joint_names {names} differ from the data set joints '
                                  f'{self.joint_names}')
             return
         self.joint_names = names
@@ -296,6 +303,7 @@ class Dataset:
         -------
         int
             Row index of the new posture.
+
         """
         return self._append(posture, KEYFRAME, stamp)
 
@@ -312,6 +320,7 @@ class Dataset:
         ------
         ValueError
             If a sequence is already open.
+
         """
         if self.open_sequence is not None:
             raise ValueError(f'sequence {self.open_sequence} is still open')
@@ -332,6 +341,7 @@ class Dataset:
         ------
         ValueError
             If no sequence is open, or the posture is malformed.
+
         """
         if self.open_sequence is None:
             raise ValueError('no open sequence: call begin_sequence() first')
@@ -350,6 +360,7 @@ class Dataset:
         ------
         ValueError
             If no sequence is open.
+
         """
         if self.open_sequence is None:
             raise ValueError('no open sequence')
@@ -369,8 +380,8 @@ class Dataset:
                   'saved_at': time.time()}
         return {
             'header': np.frombuffer(json.dumps(header).encode('utf-8'), dtype=np.uint8),
-            'postures': np.array(self.postures, dtype=np.float64).reshape(len(self),
-                                                                         self.n_joints),
+            'postures': np.array(self.postures, dtype=np.float64).reshape(
+                len(self), self.n_joints),
             'sequences': np.array(self.sequences, dtype=np.int64),
             'stamps': np.array(self.stamps, dtype=np.float64),
         }
@@ -383,6 +394,7 @@ class Dataset:
         ----------
         path : str or pathlib.Path
             Target; its directory is created if needed.
+
         """
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -396,6 +408,7 @@ class Dataset:
         Parameters
         ----------
         path : str or pathlib.Path
+            A file written by :meth:`save`.
 
         Returns
         -------
@@ -408,6 +421,7 @@ class Dataset:
         DatasetFileError
             If the file is not a readable version-1 data set (corrupt, truncated,
             foreign, or inconsistent shapes); the message names the file and the fault.
+
         """
         path = Path(path)
         if not path.exists():
@@ -474,11 +488,13 @@ def clear_file(path):
     Parameters
     ----------
     path : str or pathlib.Path
+        The data set file.
 
     Returns
     -------
     pathlib.Path or None
         The backup's path, or None if there was no file.
+
     """
     path = Path(path)
     if not path.exists():

@@ -9,11 +9,10 @@ import sys
 import time
 import zipfile
 
-import numpy as np
-import pytest
-
 from latent_control import dataset as dataset_module
 from latent_control.dataset import clear_file, Dataset, DatasetFileError, KEYFRAME
+import numpy as np
+import pytest
 
 NAMES = ['a', 'b', 'c']
 
@@ -182,7 +181,7 @@ def test_clear_file_keeps_backups(tmp_path):
     assert len(Dataset.load(first)) == 7
 
 
-_WRITER = r'''
+_WRITER = r"""
 import sys
 import numpy as np
 from latent_control.dataset import Dataset
@@ -194,7 +193,7 @@ while True:
     data.save(sys.argv[1])
     print(k, flush=True)
     k += 1
-'''
+"""
 
 
 def test_sigkill_during_writes_loses_nothing_acknowledged(tmp_path):

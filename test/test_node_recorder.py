@@ -4,16 +4,15 @@ import json
 import threading
 
 from harness import wait_until
+from latent_control.dataset import Dataset
+from latent_control.nodes.health import STATUS_QOS
+from latent_control.nodes.messages import joint_state
+from latent_control.nodes.recorder import RecorderNode
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
-
-from latent_control.dataset import Dataset
-from latent_control.nodes.health import STATUS_QOS
-from latent_control.nodes.messages import joint_state
-from latent_control.nodes.recorder import RecorderNode
 
 pytestmark = pytest.mark.ros
 NAMES = ['j1', 'j2', 'j3']

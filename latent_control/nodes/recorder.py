@@ -38,16 +38,12 @@ sequence being recorded are written every ``flush_interval`` seconds (default
 file. A restarted recorder continues the data set it finds; a sequence that was
 open when the process died keeps its frames and is reported as
 ``interrupted_sequence``.
+
 """
 
 import json
 from pathlib import Path
 import time
-
-import numpy as np
-from rclpy.node import Node
-from sensor_msgs.msg import JointState
-from std_srvs.srv import Trigger
 
 from latent_control.dataset import clear_file, Dataset, DatasetFileError
 from latent_control.joint_map import JointMap, RejectedInput
@@ -55,6 +51,10 @@ from latent_control.nodes.health import ERROR, Health, OK, WARN
 from latent_control.nodes.messages import JOINT_STATES_QOS
 from latent_control.nodes.parameters import declare_parameters, Param
 from latent_control.nodes.runner import run_node
+import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
 
 PARAMS = (
     Param('dataset_path', 'dataset.npz', 'Data set file (written atomically on every change).'),
@@ -84,6 +84,7 @@ class RecorderNode(Node):
     ----------
     **kwargs
         Forwarded to ``rclpy.node.Node`` (``context``, ``parameter_overrides``, ...).
+
     """
 
     def __init__(self, node_name='recorder', **kwargs):
