@@ -3,11 +3,10 @@
 import sys
 import types
 
-import numpy as np
-import pytest
-
 from latent_control.experiments import interpolation as ip
 from latent_control.robots import make_robot
+import numpy as np
+import pytest
 
 DOWN = np.diag([1.0, -1.0, -1.0])
 
@@ -19,7 +18,7 @@ def robot():
 
 @pytest.fixture(scope='module')
 def small_set(robot):
-    """A small position set: 9 upward lines at y in [-0.2, 0.2], swivel 4.2, 10 poses."""
+    """Build a small position set: 9 upward lines at y in [-0.2, 0.2], swivel 4.2, 10 poses."""
     trajs = []
     for y in np.linspace(-0.2, 0.2, 9):
         ref, tr = None, []
@@ -119,9 +118,9 @@ def test_joint_space_spline_beats_linear(robot, small_set):
 
 
 def _args(**kw):
-    base = dict(quick=True, seed=0, json=None, figures=None, methods='joint,pca,gplvm-lines',
-                sets='alpha,position', noise='both', widths='1,3', max_iter=15, subsample=1,
-                figure_width=3)
+    base = {'quick': True, 'seed': 0, 'json': None, 'figures': None,
+            'methods': 'joint,pca,gplvm-lines', 'sets': 'alpha,position', 'noise': 'both',
+            'widths': '1,3', 'max_iter': 15, 'subsample': 1, 'figure_width': 3}
     base.update(kw)
     return types.SimpleNamespace(**base)
 
@@ -138,8 +137,8 @@ def test_quick_interpolation_shape(fake_demos):
             for vals in ratio.values():
                 assert len(vals) == 2 and all(0.0 <= v <= 1.0 for v in vals)
             assert res['n_targets'][set_name][tag] == [4, 6]
-            assert set(res['p_value'][set_name][tag]) == keys - {'joint/linear',
-                                                                   'joint/spline'}
+            latent_keys = keys - {'joint/linear', 'joint/spline'}
+            assert set(res['p_value'][set_name][tag]) == latent_keys
     free = res['ratio']['position']['noise-free']
     assert free['joint/spline'][0] == 1.0  # dense, noise-free: spline interpolation works
     # noise (1/100 of each joint's std) raises the joint-space interpolation error

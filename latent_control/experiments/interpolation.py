@@ -234,7 +234,9 @@ def load_set(name, *, seed=0):
     Parameters
     ----------
     name : {'alpha', 'position'}
+        Which set (``lwr_alpha`` or ``lwr_position``).
     seed : int
+        Seed of the data set generator.
 
     Returns
     -------
@@ -357,7 +359,7 @@ def _sweep(args, *, dmp):
         if args.subsample > 1:
             Q = Q[:, ::args.subsample]
         n_traj = Q.shape[0]
-        widths = [w for w in _widths(args, n_traj)]
+        widths = _widths(args, n_traj)
         result['widths'] = widths
         result.setdefault('poses_per_trajectory', {})[set_name] = int(Q.shape[1])
         for noisy in noises:
