@@ -104,3 +104,40 @@ def test_method_input_checks():
         bc.encode(np.zeros(4), theta)
     with pytest.raises(ValueError, match='Y_new must be finite'):
         bc.encode(np.full(3, np.inf), theta)
+
+
+def _sequence_data(S=4, T=15, D=7, seed=0):
+    """S sequences of T postures on a smooth 2-D (time, style) manifold in D dims."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0, 1, T)
+    W = rng.standard_normal((3, D))
+    Y = np.concatenate([
+        np.tanh(np.stack([np.sin(2.5 * t + a), np.cos(1.5 * t) * (1 + a), a * t ** 2], 1) @ W)
+        for a in np.linspace(0, 1, S)])
+    return Y, np.repeat(np.arange(S), T)
+
+
+def test_bc_gplvm_encoder_reproduces_training_latent_points(tmp_path):
+    gplvm = pytest.importorskip('latent_control.gplvm')
+    Y, seq = _sequence_data()
+    model = gplvm.GPLVM(2, init='pca', seed=0, back_constraints=True).fit(Y, seq, 200)
+    assert model.n_iter_ > 10
+    Z = model.encode(Y, method='bc')
+    np.testing.assert_allclose(Z, model.latent_, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(model.encode(Y[3], method='bc').reshape(-1), model.latent_[3],
+                               rtol=1e-9, atol=1e-9)
+    # the fitted latent points are the back-constraint map of the data
+    bc = BackConstraint((Y - model.mean_) / model.scale_, 2)
+    theta = bc.initial_params(model.latent_)
+    np.testing.assert_allclose(bc.latent(theta), model.latent_, atol=1e-2)
+    # the encoder is continuous: nearby postures map to nearby latent points
+    Y_mid = 0.5 * (Y[:-1] + Y[1:])[seq[:-1] == seq[1:]]
+    Z_mid = model.encode(Y_mid, method='bc')
+    Z_pairs = 0.5 * (Z[:-1] + Z[1:])[seq[:-1] == seq[1:]]
+    step = np.median(np.linalg.norm(np.diff(Z, axis=0), axis=1))
+    assert np.max(np.linalg.norm(Z_mid - Z_pairs, axis=1)) < step
+    # and survives a save / load round trip
+    path = tmp_path / 'bc.npz'
+    model.save(path)
+    loaded = gplvm.GPLVM.load(path)
+    np.testing.assert_allclose(loaded.encode(Y_mid, method='bc'), Z_mid, rtol=1e-9, atol=1e-12)

@@ -161,3 +161,42 @@ def test_wrong_latent_shape():
     prior = GPDMPrior(np.repeat([0, 1], 4), 2)
     with pytest.raises(ValueError, match=r'Z must have shape \(N, Q\) = \(8, 2\)'):
         prior.value_and_grad(np.zeros((8, 1)))
+
+
+def _sequence_data(S=4, T=15, D=7, seed=0):
+    """S sequences of T postures on a smooth 2-D (time, style) manifold in D dims."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0, 1, T)
+    W = rng.standard_normal((3, D))
+    Y = np.concatenate([
+        np.tanh(np.stack([np.sin(2.5 * t + a), np.cos(1.5 * t) * (1 + a), a * t ** 2], 1) @ W)
+        for a in np.linspace(0, 1, S)])
+    return Y, np.repeat(np.arange(S), T)
+
+
+def test_gpdm_gplvm_smooths_latent_sequences():
+    gplvm = pytest.importorskip('latent_control.gplvm')
+    Y, seq = _sequence_data()
+    plain = gplvm.GPLVM(2, init='pca', seed=0).fit(Y, seq, 300)
+    dyn = gplvm.GPLVM(2, init='pca', seed=0, dynamics='gpdm').fit(Y, seq, 300)
+    prior = GPDMPrior(seq, 2)
+    v_plain, _ = prior.value_and_grad(plain.latent_)
+    v_dyn, _ = prior.value_and_grad(dyn.latent_)
+    assert v_dyn < v_plain - 100.0
+    # the total log posterior includes the dynamics prior
+    assert dyn.log_likelihood() == pytest.approx(dyn.log_likelihood(False) - v_dyn
+                                                 - _gauss_prior(dyn.latent_), rel=1e-9)
+    # smoother sequences: second differences of the latent paths, relative to the steps
+    def roughness(Z):
+        r = []
+        for s in np.unique(seq):
+            z = Z[seq == s]
+            r.append(np.linalg.norm(np.diff(z, 2, axis=0)) / np.linalg.norm(np.diff(z, axis=0)))
+        return np.mean(r)
+    assert roughness(dyn.latent_) < roughness(plain.latent_)
+    mean, _ = dyn.decode(dyn.latent_)
+    assert np.sum((mean - Y) ** 2) / np.sum((Y - Y.mean(0)) ** 2) < 1e-2
+
+
+def _gauss_prior(Z):
+    return 0.5 * np.sum(Z ** 2) + 0.5 * Z.size * np.log(2 * np.pi)
