@@ -582,9 +582,9 @@ def stress_mds(d, w, latent_dim, *, rng=None, n_starts=20, max_iter=500, tol=1e-
     return Zs, stresses, iters
 
 
-def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, n_starts=20, max_iter=500,
-        tol=1e-10, select='stress', score=None, kernel=None, latent_prior=True,
-        return_info=False):
+def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, scale='unit', n_starts=20,
+        max_iter=500, tol=1e-10, select='stress', score=None, kernel=None,
+        latent_prior=True, return_info=False):
     """
     GPLVM-MDS: weighted-Stress MDS of the SE-kernel distances (thesis 3.1.3-3.2.1).
 
@@ -598,6 +598,18 @@ def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, n_starts=20, max_iter=500,
     GPLVM log-likelihood (``select='likelihood'``, thesis 3.4.3) is returned,
     centred.
 
+    Scale: the distances ``l sqrt(-2 log r)`` are proportional to ``l``, so the
+    lengthscale only sets the overall scale of the configuration (Stress and the
+    Procrustes error are invariant to it). With ``scale='unit'`` (default) the
+    result is scaled by one isotropic factor to a root-mean-square of 1 per latent
+    dimension, the scale of the N(0, I) latent prior, and the GPLVM then learns
+    ``l``. Measured on the thesis's synthetic data (N = 100, D = 65, true l =
+    1.41, GPLVM started at l = 1): from the unit-scale configuration the fit
+    reached the true-start likelihood, from the l = 1 scale (std about 0.7) it
+    stalled 1.5-3 % below it after 4000 iterations. ``scale=None`` keeps the
+    scale implied by ``lengthscale`` (the thesis's GPLVM-MDS, with the true l on
+    synthetic data).
+
     Parameters
     ----------
     Y : array_like, shape (N, D)
@@ -608,7 +620,11 @@ def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, n_starts=20, max_iter=500,
         Random source of the starts (``None`` means seed 0).
     lengthscale : float
         SE lengthscale that sets the scale of the distances (default 1, the
-        GPLVM's initial lengthscale; use the true one for synthetic data).
+        GPLVM's initial lengthscale; the true one for synthetic data). Only
+        matters with ``scale=None``.
+    scale : {'unit', None}
+        'unit': rescale to root-mean-square 1 per latent dimension (default);
+        None: keep the scale of the distances.
     n_starts : int
         R, number of random starts. The thesis used 100-200; on N = 100 synthetic
         data 20 starts gave the same Procrustes errors at a tenth of the cost.
@@ -641,6 +657,8 @@ def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, n_starts=20, max_iter=500,
         raise ValueError(f'n_starts must be a positive int, got {n_starts!r}')
     if select not in ('stress', 'likelihood'):
         raise ValueError(f"select must be 'stress' or 'likelihood', got {select!r}")
+    if scale not in ('unit', None):
+        raise ValueError(f"scale must be 'unit' or None, got {scale!r}")
     d, w = mds_dissimilarities(Y, lengthscale=lengthscale)
     n_points = Y.shape[0]
     if not np.any(w):
@@ -648,6 +666,9 @@ def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, n_starts=20, max_iter=500,
                          'no distances to work with')
     Zs, stresses, iters = stress_mds(d, w, latent_dim, rng=rng, n_starts=n_starts,
                                      max_iter=max_iter, tol=tol)
+    if scale == 'unit':
+        rms = np.sqrt(np.mean(Zs ** 2, axis=(1, 2)))
+        Zs = Zs / np.where(rms > 0, rms, 1.0)[:, None, None]
     scores = None
     if select == 'stress':
         best = int(np.argmin(stresses))

@@ -194,8 +194,13 @@ def test_mds_recovers_latent_points_from_exact_covariance():
                               return_info=True)
     assert info['stress'] < 1e-3
     assert procrustes_error(Z, Zm) < 1e-5
-    # the scale matches the lengthscale: distances equal the true ones
-    np.testing.assert_allclose(np.sum(Zm ** 2), np.sum((Z - Z.mean(0)) ** 2), rtol=1e-3)
+    np.testing.assert_allclose(np.sqrt(np.mean(Zm ** 2)), 1.0)      # scale='unit'
+    # scale=None: the scale matches the lengthscale, distances equal the true ones
+    for lengthscale in (1.0, 2.0):
+        Yl = _exact_data(Z / lengthscale, 1.0)         # SE(Z, l) == SE(Z / l, 1)
+        Zl = ini.mds(Yl, 2, rng=3, lengthscale=lengthscale, n_starts=5, scale=None)
+        np.testing.assert_allclose(np.sum(Zl ** 2), np.sum((Z - Z.mean(0)) ** 2),
+                                   rtol=1e-3)
 
 
 def test_mds_missing_correlations_are_weight_zero_and_result_finite():
@@ -347,6 +352,7 @@ def test_initialise_rejects_bad_input(kwargs, match):
     ({'n_starts': 0}, 'n_starts'),
     ({'select': 'best'}, 'select'),
     ({'lengthscale': -1.0}, 'lengthscale'),
+    ({'scale': 2.0}, 'scale'),
     ({'select': 'likelihood', 'score': 3}, 'score'),
     ({'select': 'likelihood', 'kernel': {'width': 1.0}}, 'kernel'),
 ])
