@@ -187,16 +187,18 @@ def test_gpdm_gplvm_smooths_latent_sequences():
     assert dyn.log_likelihood() == pytest.approx(dyn.log_likelihood(False) - v_dyn
                                                  - _gauss_prior(dyn.latent_), rel=1e-9)
     # smoother sequences: second differences of the latent paths, relative to the steps
-    def roughness(Z):
-        r = []
-        for s in np.unique(seq):
-            z = Z[seq == s]
-            r.append(np.linalg.norm(np.diff(z, 2, axis=0)) / np.linalg.norm(np.diff(z, axis=0)))
-        return np.mean(r)
-    assert roughness(dyn.latent_) < roughness(plain.latent_)
+    assert _roughness(dyn.latent_, seq) < 0.5 * _roughness(plain.latent_, seq)
     mean, _ = dyn.decode(dyn.latent_)
     assert np.sum((mean - Y) ** 2) / np.sum((Y - Y.mean(0)) ** 2) < 1e-2
 
 
 def _gauss_prior(Z):
     return 0.5 * np.sum(Z ** 2) + 0.5 * Z.size * np.log(2 * np.pi)
+
+
+def _roughness(Z, seq):
+    r = []
+    for s in np.unique(seq):
+        z = Z[seq == s]
+        r.append(np.linalg.norm(np.diff(z, 2, axis=0)) / np.linalg.norm(np.diff(z, axis=0)))
+    return np.mean(r)
