@@ -32,6 +32,7 @@ configuration lowers this prior without bound through the ``log|K|`` term.
 from latent_control.resampling import sequence_groups
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve, LinAlgError
+from scipy.linalg.lapack import dpotri
 
 __all__ = ['GPDMPrior', 'transitions']
 
@@ -65,6 +66,17 @@ def transitions(sequences, n_rows):
     src = np.concatenate([g[:-1] for g in groups])
     dst = np.concatenate([g[1:] for g in groups])
     return src, dst
+
+
+def _inverse_from_cholesky(L):
+    """Return the symmetric inverse of ``L L^T`` from its lower Cholesky factor ``L``."""
+    inv, info = dpotri(L, lower=1)
+    if info != 0:
+        raise LinAlgError(f'dpotri failed (info {info})')
+    Kinv = np.tril(inv)
+    Kinv += Kinv.T
+    Kinv[np.diag_indices_from(Kinv)] *= 0.5
+    return Kinv
 
 
 class GPDMPrior:
@@ -174,10 +186,17 @@ class GPDMPrior:
         """
         same = B is None
         B = A if same else B
-        sq = (np.sum(A ** 2, 1)[:, None] + np.sum(B ** 2, 1)[None, :] - 2.0 * A @ B.T)
-        np.maximum(sq, 0.0, out=sq)
-        Kse = self.se_variance * np.exp(-0.5 / self.lengthscale ** 2 * sq)
-        K = Kse + self.linear_variance * (A @ B.T)
+        AB = A @ B.T
+        Kse = AB * 2.0
+        Kse -= np.sum(A ** 2, 1)[:, None]
+        Kse -= np.sum(B ** 2, 1)[None, :]
+        np.minimum(Kse, 0.0, out=Kse)                 # -|a - b|^2
+        Kse *= 0.5 / self.lengthscale ** 2
+        np.exp(Kse, out=Kse)
+        Kse *= self.se_variance
+        K = AB
+        K *= self.linear_variance
+        K += Kse
         if same:
             K[np.diag_indices_from(K)] += self.noise
         return K, Kse
@@ -225,7 +244,7 @@ class GPDMPrior:
         K, Kse = self.kernel(X_in)
         factor = self._factor(K)
         alpha = cho_solve(factor, X_out, check_finite=False)          # K^-1 X_out
-        Kinv = cho_solve(factor, np.eye(M), check_finite=False)
+        Kinv = _inverse_from_cholesky(factor[0])
         logdet = 2.0 * np.sum(np.log(np.diag(factor[0])))
         value = 0.5 * Q * logdet + 0.5 * np.sum(X_out * alpha) + 0.5 * M * Q * _LOG_2PI
         # dvalue/dK (symmetric) and the kernel-input gradient
