@@ -21,6 +21,16 @@ initial latent points, so ``bc.latent(theta)`` is close to ``Z0``), optimise
 ``dtheta = bc.grad(theta, dZ)``; encode new normalised postures with
 ``bc.encode(Yn_new, theta)``. ``latent`` and ``grad`` are linear maps, so any latent
 prior composes with them.
+
+Note on what constrains: the RBF matrix of distinct postures is positive definite,
+so in exact arithmetic ``K_bc A`` can reach any Z; the smoothing comes from its fast
+decaying spectrum (directions of small eigenvalues are numerically unreachable) and
+from optimising in weight space, where the gradient ``K_bc dZ`` damps non-smooth
+directions -- as in Lawrence and Quinonero-Candela's formulation. The same damping
+makes BC fits converge more slowly: on 5 synthetic sequences (N = 75, D = 7) a PCA
+start reached a log posterior of 157-169 after 300-1,000 L-BFGS-B iterations
+against 585 for the free GPLVM after 300. Give it more iterations, or a smaller
+``lengthscale`` for a weaker constraint.
 """
 
 import numpy as np
