@@ -10,7 +10,8 @@ latent points Z (N, Q) with the SE + bias + white kernel of
     nll(Z, theta) = D N / 2 log 2 pi + D / 2 log|K| + 1 / 2 tr(K^-1 Y Y^T)
 
 computed with one Cholesky factorisation (LAPACK potrf/potri via scipy) in
-O(N^3 + N^2 min(N, D)) per evaluation (``Y Y^T`` precomputed when D > N). The
+O(N^3 + N^2 min(N, D)) per evaluation (for D > N a factor of ``Y Y^T`` with N columns
+is precomputed once, see :func:`effective_outputs`). The
 objective adds the negative log of the enabled priors:
 
 - latent prior ``z_i ~ N(0, I)`` (``latent_prior=True``, default; a float sets its
@@ -67,7 +68,7 @@ from scipy.optimize import minimize
 from latent_control import model_file
 from latent_control.kernels import KernelParams, kernel_grads, kernel_matrix, se
 
-__all__ = ['GPLVM', 'gp_neg_log_likelihood', 'cholesky_inverse', 'make_model', 'load_model',
+__all__ = ['GPLVM', 'gp_neg_log_likelihood', 'cholesky_inverse', 'effective_outputs', 'make_model', 'load_model',
            'GaussianLatentPrior', 'FORMAT_KIND']
 
 FORMAT_KIND = 'gplvm'
@@ -78,7 +79,7 @@ ENCODERS = ('gp', 'ml', 'll', 'gp+ml', 'bc')
 _LOG_BOUNDS = ((-15.0, 15.0), (-10.0, 10.0), (-25.0, 10.0), (np.log(1e-9), 10.0))
 
 
-def cholesky_inverse(K, jitter=0.0, max_tries=8):
+def cholesky_inverse(K, jitter=0.0, max_tries=8, overwrite=False):
     """
     Cholesky factor, inverse and log-determinant of a symmetric PD matrix.
 
@@ -88,11 +89,13 @@ def cholesky_inverse(K, jitter=0.0, max_tries=8):
     Parameters
     ----------
     K : array (N, N)
-        Symmetric matrix (not modified).
+        Symmetric matrix (only its lower triangle is read).
     jitter : float
         Diagonal added before the first attempt.
     max_tries : int
         Number of jitter increases before giving up.
+    overwrite : bool
+        Allow K to be overwritten (saves a copy).
 
     Returns
     -------
@@ -110,25 +113,66 @@ def cholesky_inverse(K, jitter=0.0, max_tries=8):
         If no jitter up to ``1e-3 * mean(diag K)`` makes K positive definite.
     """
     n = K.shape[0]
-    scale = max(float(np.mean(np.diag(K))), 1e-300)
+    diag = K.diagonal().copy()
+    scale = max(float(diag.sum()) / n, 1e-300)
     used = float(jitter)
     for attempt in range(max_tries + 1):
-        A = K.copy() if used == 0.0 else K + used * np.eye(n)
-        if np.all(np.isfinite(A)):
+        if attempt == 0 and overwrite:
+            A = K
+            if used:
+                A.flat[::n + 1] += used
+        else:
+            A = K.copy()
+            A.flat[::n + 1] = diag + used
+        if np.isfinite(scale):
             L, info = lapack.dpotrf(A, lower=1, clean=1, overwrite_a=1)
             if info == 0:
                 inv, info = lapack.dpotri(L, lower=1, overwrite_c=0)
                 if info == 0:
-                    Kinv = np.tril(inv)
-                    Kinv += np.tril(inv, -1).T
-                    logdet = 2.0 * float(np.sum(np.log(np.diag(L))))
+                    # potri fills the lower triangle; the upper one is L's (zeros).
+                    Kinv = inv + inv.T
+                    Kinv.flat[::n + 1] *= 0.5
+                    logdet = 2.0 * float(np.sum(np.log(L.diagonal())))
                     return L, Kinv, logdet, used
         used = max(used * 10.0, 1e-10 * scale)
+        if attempt == 0 and overwrite:
+            raise _Retry(used)   # K was overwritten: the caller rebuilds it
     raise np.linalg.LinAlgError(
         f'kernel matrix not positive definite even with jitter {used:.3g}')
 
 
-def gp_neg_log_likelihood(Z, params, Y, *, YYT=None, jitter=0.0):
+class _Retry(Exception):
+    """Internal: an in-place factorisation failed; the caller rebuilds K."""
+
+    def __init__(self, jitter):
+        super().__init__(jitter)
+        self.jitter = jitter
+
+
+def effective_outputs(Y):
+    """
+    Return ``Yeff`` with ``Yeff Yeff^T = Y Y^T`` and at most N columns.
+
+    For D <= N this is Y itself; for D > N the factor of ``Y Y^T`` from its
+    eigendecomposition, so the likelihood costs O(N^3 + N^2 min(N, D)).
+
+    Parameters
+    ----------
+    Y : array (N, D)
+
+    Returns
+    -------
+    Yeff : array (N, min(N, D))
+    """
+    N, D = Y.shape
+    if D <= N:
+        return Y
+    s, U = np.linalg.eigh(Y @ Y.T)
+    keep = s > s.max() * 1e-14
+    return U[:, keep] * np.sqrt(s[keep])
+
+
+def gp_neg_log_likelihood(Z, params, Y, *, D=None, jitter=0.0):
     """
     Negative log marginal likelihood of a GP with D independent outputs (eq. 3.8).
 
@@ -137,10 +181,11 @@ def gp_neg_log_likelihood(Z, params, Y, *, YYT=None, jitter=0.0):
     Z : array (N, Q)
         Inputs (latent points for the GPLVM, data for the ``gp`` encoder).
     params : KernelParams
-    Y : array (N, D)
-        Outputs (normalised data for the GPLVM).
-    YYT : array (N, N), optional
-        Precomputed ``Y Y^T``; used instead of Y when D > N.
+    Y : array (N, D) or (N, R)
+        Outputs, or any factor with ``Y Y^T`` equal to the outputs' (see
+        :func:`effective_outputs`); then pass the true number of outputs as D.
+    D : int, optional
+        Number of outputs (default ``Y.shape[1]``).
     jitter : float
         Extra diagonal (see :func:`cholesky_inverse`).
 
@@ -152,22 +197,26 @@ def gp_neg_log_likelihood(Z, params, Y, *, YYT=None, jitter=0.0):
     dlog : array (4,)
         Gradient w.r.t. log(variance, lengthscale, bias, noise).
     info : dict
-        ``L``, ``Kinv``, ``alpha`` (= K^-1 Y, only when Y was used), ``jitter``.
+        ``L``, ``Kinv``, ``alpha`` (= K^-1 Y), ``jitter``.
     """
-    N, D = Y.shape
-    K, Kse = kernel_matrix(Z, params, return_se=True)
-    L, Kinv, logdet, used = cholesky_inverse(K, jitter)
-    alpha = None
-    if YYT is not None and D > N:
-        A = Kinv @ YYT
-        fit_term = float(np.trace(A))
-        B = A @ Kinv
-    else:
-        alpha = Kinv @ Y
-        fit_term = float(np.einsum('ij,ij->', alpha, Y))
-        B = alpha @ alpha.T
+    N = Y.shape[0]
+    D = Y.shape[1] if D is None else int(D)
+    Kse = se(Z, None, params.variance, params.lengthscale)
+    K = Kse + params.bias
+    K.flat[::N + 1] += params.noise
+    try:
+        L, Kinv, logdet, used = cholesky_inverse(K, jitter, overwrite=True)
+    except _Retry as retry:
+        K = Kse + params.bias
+        K.flat[::N + 1] += params.noise
+        L, Kinv, logdet, used = cholesky_inverse(K, retry.jitter)
+    alpha = Kinv @ Y
+    fit_term = float(np.einsum('ij,ij->', alpha, Y))
     nll = 0.5 * (D * N * _LOG_2PI + D * logdet + fit_term)
-    G = 0.5 * (D * Kinv - B)
+    # G = dnll/dK = (D K^-1 - alpha alpha^T) / 2, built in place in Kinv's copy
+    G = alpha @ alpha.T
+    G *= -0.5
+    G += (0.5 * D) * Kinv
     dZ, dlog = kernel_grads(Z, params, G, Kse)
     return nll, dZ, dlog, {'L': L, 'Kinv': Kinv, 'alpha': alpha, 'jitter': used}
 
@@ -517,8 +566,8 @@ class GPLVM:
     def _objective_terms(self, Z, theta, jitter=0.0):
         """Return (nll data term, prior term, dZ, dtheta, info) at (Z, theta)."""
         params = KernelParams.from_log(theta)
-        nll, dZ, dlog, info = gp_neg_log_likelihood(Z, params, self._Yn, YYT=self._YYT,
-                                                    jitter=jitter)
+        nll, dZ, dlog, info = gp_neg_log_likelihood(Z, params, self._Yeff,
+                                                    D=self._Yn.shape[1], jitter=jitter)
         prior = 0.0
         for p in self._priors:
             v, g = p.value_and_grad(Z)
@@ -580,7 +629,7 @@ class GPLVM:
         self.sequences_ = sequences
         self._Yn = Yn
         N, D = Yn.shape
-        self._YYT = Yn @ Yn.T if D > N else None
+        self._Yeff = effective_outputs(Yn)
         init = self.init
         self.init_used_ = init if isinstance(init, str) else 'array'
         Z0 = self._initial_latent(init, Yn, sequences)
@@ -610,7 +659,7 @@ class GPLVM:
             opts = {'maxiter': int(max_iter), 'ftol': self.tol, 'gtol': 1e-6,
                     'maxfun': int(max_fun) if max_fun is not None else max(15000,
                                                                            2 * max_iter),
-                    'maxcor': 20}
+                    'maxcor': 10}
             res = minimize(self._fun, x0, jac=True, method='L-BFGS-B', bounds=bounds,
                            options=opts)
             x = res.x
@@ -902,7 +951,7 @@ class GPLVM:
             raise ValueError('latent/Yn shapes do not match the settings')
         model.latent_ = Z
         model._Yn = Yn
-        model._YYT = Yn @ Yn.T if Yn.shape[1] > N else None
+        model._Yeff = effective_outputs(Yn)
         model.mean_ = np.asarray(arrays['mean'], dtype=float)
         model.scale_ = np.asarray(arrays['scale'], dtype=float)
         model.sequences_ = arrays.get('sequences')

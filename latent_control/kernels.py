@@ -83,7 +83,7 @@ def se(A, B, variance, lengthscale):
     Parameters
     ----------
     A : array (N, Q)
-    B : array (M, Q) or None (then B = A)
+    B : array (M, Q) or None (then B = A and the diagonal is exactly ``variance``)
     variance : float
         Signal variance phi (> 0).
     lengthscale : float
@@ -93,11 +93,33 @@ def se(A, B, variance, lengthscale):
     -------
     K : array (N, M)
     """
-    D2 = sq_dist(A, B)
-    D2 *= -0.5 / lengthscale ** 2
-    np.exp(D2, out=D2)
-    D2 *= variance
-    return D2
+    A = _as_2d(A, 'A')
+    same = B is None
+    B = A if same else _as_2d(B, 'B')
+    if A.shape[1] != B.shape[1]:
+        raise ValueError(f'A (N, Q) and B (M, Q) need the same Q, got {A.shape} and {B.shape}')
+    # One GEMM gives c |a - b|^2 + log(variance) with c = -1 / (2 l^2):
+    # [-2c A, c |a|^2 + log phi, c] @ [B, 1, |b|^2]^T.
+    c = -0.5 / lengthscale ** 2
+    logv = np.log(variance)
+    a2 = np.einsum('ij,ij->i', A, A)
+    b2 = a2 if same else np.einsum('ij,ij->i', B, B)
+    n, m, q = A.shape[0], B.shape[0], A.shape[1]
+    Aa = np.empty((n, q + 2))
+    Aa[:, :q] = A
+    Aa[:, :q] *= -2.0 * c
+    Aa[:, q] = c * a2 + logv
+    Aa[:, q + 1] = c
+    Ba = np.empty((m, q + 2))
+    Ba[:, :q] = B
+    Ba[:, q] = 1.0
+    Ba[:, q + 1] = b2
+    E = Aa @ Ba.T
+    np.minimum(E, logv, out=E)
+    np.exp(E, out=E)
+    if same:
+        E.flat[::n + 1] = variance
+    return E
 
 
 @dataclass
@@ -141,8 +163,13 @@ class KernelParams:
         theta = np.asarray(theta, dtype=float).ravel()
         if theta.shape != (4,):
             raise ValueError(f'theta must have shape (4,), got {theta.shape}')
-        v = np.exp(np.clip(theta, -700.0, 700.0))
-        return cls(*[float(x) for x in v])
+        if not np.all(np.isfinite(theta)):
+            raise ValueError(f'theta must be finite, got {theta}')
+        v = np.exp(np.clip(theta, -700.0, 700.0)).tolist()
+        # exp of a finite, clipped value is finite and positive: skip re-validation
+        obj = cls.__new__(cls)
+        obj.variance, obj.lengthscale, obj.bias, obj.noise = v
+        return obj
 
     def with_log(self, index, value):
         """Return a copy with log-hyperparameter ``index`` set to ``value``."""

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from latent_control.gplvm import cholesky_inverse, GPLVM, gp_neg_log_likelihood, load_model
+from latent_control.gplvm import (
+    cholesky_inverse, effective_outputs, GPLVM, gp_neg_log_likelihood, load_model)
 from latent_control.kernels import kernel_matrix, KernelParams
 from latent_control.model_file import ModelFileError
 
@@ -49,7 +50,16 @@ def test_nll_matches_dense_formula():
     expected = 0.5 * (D * N * np.log(2 * np.pi) + D * np.linalg.slogdet(K)[1]
                       + np.trace(np.linalg.solve(K, Yn @ Yn.T)))
     nll, _, _, _ = gp_neg_log_likelihood(Z, p, Yn)
-    nll2, _, _, _ = gp_neg_log_likelihood(Z, p, Yn, YYT=Yn @ Yn.T)
+    nll2, dZ2, dlog2, _ = gp_neg_log_likelihood(Z, p, effective_outputs(Yn), D=D)
+    Ywide = np.hstack([Yn] * 6)     # D > N: factor of Y Y^T with N columns
+    Yeff = effective_outputs(Ywide)
+    assert Yeff.shape[1] <= N
+    np.testing.assert_allclose(Yeff @ Yeff.T, Ywide @ Ywide.T, rtol=1e-10, atol=1e-9)
+    a = gp_neg_log_likelihood(Z, p, Ywide)
+    b = gp_neg_log_likelihood(Z, p, Yeff, D=Ywide.shape[1])
+    assert a[0] == pytest.approx(b[0], rel=1e-10)
+    np.testing.assert_allclose(a[1], b[1], rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(a[2], b[2], rtol=1e-8, atol=1e-8)
     assert nll == pytest.approx(expected, rel=1e-10)
     assert nll2 == pytest.approx(expected, rel=1e-10)
 

@@ -35,7 +35,8 @@ def test_matches_loop_oracle(data):
 def test_psd_and_symmetric(data):
     A, _, p = data
     K = kernel_matrix(A, p)
-    np.testing.assert_array_equal(K, K.T)
+    np.testing.assert_allclose(K, K.T, rtol=1e-14, atol=1e-15)
+    np.testing.assert_array_equal(np.diag(K), p.variance + p.bias + p.noise)
     assert np.linalg.eigvalsh(K).min() >= p.noise * (1 - 1e-9)
 
 
