@@ -31,6 +31,7 @@ Estimator
 (``fit``, ``latent_``, ``log_likelihood()``, ``decode``, ``decode_with_grad``,
 ``encode`` with ``gp | ml | ll | gp+ml``, ``save`` / ``load``) plus ``inducing_``.
 :func:`make_gplvm` picks the exact or the sparse model by N.
+
 """
 
 import numbers
@@ -42,7 +43,7 @@ from scipy.linalg.lapack import dpotrf, dtrtri
 from scipy.optimize import minimize
 from scipy.spatial import cKDTree
 
-from latent_control import model_file  # noqa: I100 (package imports after third party)
+from latent_control import model_file
 from latent_control.gplvm import _inv_lengthscale_prior, _LOG_BOUNDS, GPLVM
 from latent_control.kernels import cross_kernel, kernel_grads, KernelParams, se
 
@@ -124,6 +125,7 @@ class BoundWorkspace:
         M.
     latent_dim : int
         Q.
+
     """
 
     def __init__(self, Y, n_inducing, latent_dim):
@@ -225,6 +227,7 @@ def sparse_bound(Y, Z, U, params, *, jitter=DEFAULT_JITTER, grad=True, workspace
     assembled from the SE part S and its column sums. The passes over (N, M) arrays
     are one exp, three GEMMs of inner size M or D, one product and two skinny GEMMs;
     the chain rule through K_uu reuses :func:`latent_control.kernels.kernel_grads`.
+
     """
     Z = np.asarray(Z, dtype=float)
     U = np.asarray(U, dtype=float)
@@ -322,6 +325,7 @@ class SparsePosterior:
     C : array (M, M)
         Variance matrix ``K_uu^-1 - (K_uu + K_uf K_fu / s2)^-1``:
         ``var(z*) = variance + bias - k*^T C k*`` (noise-free latent function).
+
     """
 
     def __init__(self, U, params, alpha, C):
@@ -360,14 +364,19 @@ def sparse_posterior(Y, Z, U, params, *, jitter=DEFAULT_JITTER):
     Y : array (N, D)
         Normalised data.
     Z : array (N, Q)
+        Latent points.
     U : array (M, Q)
+        Inducing inputs.
     params : KernelParams
+        Kernel hyperparameters (``noise`` = Gaussian noise variance).
     jitter : float
+        Diagonal added to K_uu, as in :func:`sparse_bound`.
 
     Returns
     -------
     SparsePosterior
         Cost O(N M^2 + N M D).
+
     """
     M = U.shape[0]
     s2 = params.noise
@@ -400,12 +409,14 @@ def kmeans_inducing(Z, n_inducing, *, rng=None, n_iter=10):
     n_inducing : int
         M (at most N; ``M = N`` returns a copy of Z).
     rng : numpy.random.Generator or int or None
+        Random source of the k-means++ seeding (None: seed 0).
     n_iter : int
         Lloyd iterations (each O(N M Q)).
 
     Returns
     -------
     U : array (M, Q)
+
     """
     Z = np.asarray(Z, dtype=float)
     N = Z.shape[0]
@@ -463,6 +474,7 @@ class SparseMLEncoder:
     posterior : SparsePosterior
     **options
         ``max_iter``, ``tol`` of the MLEncoder (``n_starts`` must be 1).
+
     """
 
     def __init__(self, Z, Yn, posterior, **options):
@@ -557,6 +569,7 @@ class SparseGPLVM(GPLVM):
     returns the mean of the optimal variational posterior and the variance of the
     noise-free latent function in normalised units. Per ``fit`` iteration the cost
     is O(N M^2 + N M D) time and O(N M + N D) memory.
+
     """
 
     def __init__(self, latent_dim=2, *, n_inducing=100, inducing='kmeans',
@@ -677,6 +690,7 @@ class SparseGPLVM(GPLVM):
         Returns
         -------
         self
+
         """
         if isinstance(max_iter, bool) or not isinstance(max_iter, numbers.Integral) \
                 or max_iter < 0:
@@ -827,6 +841,7 @@ class SparseGPLVM(GPLVM):
         var : array (M,)
             ``k(z, z) - k(z, U) C k(U, z)`` (normalised units, noise-free latent
             function; see :class:`SparsePosterior`).
+
         """
         self._check_fitted()
         Z = self._latent_2d(Z)
@@ -842,6 +857,7 @@ class SparseGPLVM(GPLVM):
         Parameters
         ----------
         z : array (Q,)
+            One latent point.
 
         Returns
         -------
@@ -852,6 +868,7 @@ class SparseGPLVM(GPLVM):
         dmean : array (D, Q)
             d mean / d z (Y units per latent unit).
         dvar : array (Q,)
+
         """
         self._check_fitted()
         z = np.asarray(z, dtype=float)
@@ -1036,6 +1053,7 @@ def make_gplvm(latent_dim=2, *, n_points=None, sparse=None, **settings):
     Parameters
     ----------
     latent_dim : int
+        Q.
     n_points : int, optional
         N of the data to be fitted; with ``sparse=None`` the sparse model is chosen
         for ``N > SPARSE_ABOVE`` (2,000: the exact model's O(N^3) iteration takes
@@ -1051,6 +1069,7 @@ def make_gplvm(latent_dim=2, *, n_points=None, sparse=None, **settings):
     -------
     GPLVM or SparseGPLVM
         Unfitted.
+
     """
     if sparse is None:
         sparse = n_points is not None and int(n_points) > SPARSE_ABOVE

@@ -1,15 +1,14 @@
 """Tests of the sparse GPLVM: bound, gradients, exactness at U = Z, fitting, encoders, I/O."""
 
-import tracemalloc
-
 import numpy as np
 import pytest
 
-from latent_control.gplvm import GPLVM, gp_neg_log_likelihood, load_model
+from latent_control.gplvm import gp_neg_log_likelihood, GPLVM, load_model
 from latent_control.kernels import cross_kernel, kernel_matrix, KernelParams
 from latent_control.model_file import ModelFileError
 from latent_control.sparse_gplvm import (
-    BoundWorkspace, kmeans_inducing, make_gplvm, SPARSE_ABOVE, sparse_bound, sparse_posterior, SparseGPLVM)
+    BoundWorkspace, kmeans_inducing, make_gplvm, SPARSE_ABOVE, sparse_bound, sparse_posterior,
+    SparseGPLVM)
 
 PARAMS = KernelParams(1.3, 0.8, 0.2, 0.05)
 
@@ -132,6 +131,7 @@ def test_posterior_equals_exact_prediction_at_full_inducing_set():
 
 def test_bound_memory_is_linear_in_n():
     """N = 20,000: an N x N matrix would take 3.2 GB; the bound needs a few (N, M)."""
+    import tracemalloc
     rng = np.random.default_rng(0)
     N, M, D = 20000, 20, 5
     Z = rng.standard_normal((N, 2))
@@ -151,6 +151,7 @@ def test_kmeans_inducing_is_seeded_and_covers_data():
     np.testing.assert_array_equal(U1, U2)
     assert U1.shape == (20, 2)
     assert len(np.unique(np.round(U1, 9), axis=0)) == 20
+
     def quantisation_error(U):
         return np.mean(np.min(np.sum((Z[:, None] - U[None]) ** 2, axis=2), axis=1))
     subset = Z[np.random.default_rng(3).choice(500, 20, replace=False)]
@@ -205,8 +206,11 @@ def test_fit_increases_bound_and_stays_below_exact():
 
 
 def test_sparse_close_to_full_model_on_synthetic_data():
-    """Per-point log-likelihood and reconstruction near the full model (small N here;
-    N = 1,000 with 100 inducing points is in bench/bench_sparse.py)."""
+    """
+    Per-point log-likelihood and reconstruction stay near the full model's.
+
+    Small N here; N = 1,000 with 100 inducing points is in bench/bench_sparse.py.
+    """
     Y, _ = _synthetic(N=300, D=8, noise=0.05)
     full = GPLVM(2, seed=0).fit(Y, max_iter=150)
     sp = SparseGPLVM(2, n_inducing=60, seed=0).fit(Y, max_iter=300)
