@@ -1,0 +1,469 @@
+"""
+Training TD(0) learners over trials x episodes, vectorised, and greedy evaluation.
+
+All trials run as one batch of agents: every step evaluates the soft-max look-ahead
+of every agent at once (``B A`` feature evaluations), executes the ``B`` chosen
+latent points through the environment in one ``decode`` call, and applies the ``B``
+TD(0) updates in one scatter. Agents run their episodes independently (an agent
+whose episode ends is reset at once, in a batch with the others that ended that
+step); an agent that has finished its episodes idles until the last one is done.
+
+Choices the thesis leaves open
+------------------------------
+- Initial weights "initialised randomly in every trial": uniform in
+  ``[0, init_scale)`` with ``init_scale = 0.1`` (small against the returns, which
+  reach ``1 / (1 - gamma)`` near the target).
+- Reward curve: the mean over trials of the accumulated episode reward (penalty
+  included), averaged in blocks of ``block`` episodes (default ``episodes // 50``,
+  at least 1); the per-trial block means give the ``+-`` s.d. band.
+- Greedy evaluation: the arg-max look-ahead action from ``eval_starts`` held-out
+  starts (:meth:`Task.heldout_starts`) for ``eval_steps`` steps (default: the
+  task's steps); an episode succeeds when the task-space distance to the target
+  falls below ``task.success_radius`` before it is terminated.
+
+"""
+
+from dataclasses import dataclass, field
+import time
+
+from latent_control.rl.environment import LatentEnv
+from latent_control.rl.features import RBFGrid
+from latent_control.rl.policy import axis_actions, sample_actions
+from latent_control.rl.td0 import td_error, ValueFunction
+import numpy as np
+
+__all__ = ['TrainResult', 'make_learner', 'train_td0', 'evaluate_greedy', 'block_means']
+
+
+@dataclass
+class TrainResult:
+    """
+    Outcome of :func:`train_td0`.
+
+    Attributes
+    ----------
+    value_functions : list of ValueFunction
+        One per trial.
+    episode_rewards : numpy.ndarray, shape (trials, episodes)
+        Accumulated reward of every training episode.
+    reward_curve, reward_curve_std : numpy.ndarray, shape (episodes // block,)
+        Block means over trials (mean and s.d. across trials).
+    block : int
+    success_rate : float
+        Greedy success rate, over trials and held-out starts.
+    evaluation : dict
+        See :func:`evaluate_greedy`.
+    agent_steps : int
+        Training transitions executed (all agents).
+    seconds : float
+        Training wall-clock time.
+    env : LatentEnv
+    actions : numpy.ndarray, shape (A, Q)
+    snapshots : list of numpy.ndarray
+        Task-space trajectories of trial 0 at regular episodes (Fig. 5.8 a, b).
+
+    """
+
+    value_functions: list
+    episode_rewards: np.ndarray
+    reward_curve: np.ndarray
+    reward_curve_std: np.ndarray
+    block: int
+    success_rate: float
+    evaluation: dict
+    agent_steps: int
+    seconds: float
+    env: LatentEnv = None
+    actions: np.ndarray = None
+    snapshots: list = field(default_factory=list)
+
+    @property
+    def steps_per_second(self):
+        """Training agent-steps per second."""
+        return self.agent_steps / max(self.seconds, 1e-9)
+
+    def summary(self):
+        """Return a JSON-serialisable summary."""
+        ev = {k: v for k, v in self.evaluation.items() if not isinstance(v, np.ndarray)}
+        return {'success_rate': float(self.success_rate),
+                'reward_curve': self.reward_curve.tolist(),
+                'reward_curve_std': self.reward_curve_std.tolist(),
+                'block': int(self.block),
+                'final_reward': float(self.reward_curve[-1]) if self.reward_curve.size else None,
+                'agent_steps': int(self.agent_steps), 'train_seconds': float(self.seconds),
+                'agent_steps_per_second': float(self.steps_per_second),
+                'evaluation': ev}
+
+
+def block_means(R, block):
+    """
+    Average episode rewards in blocks of episodes.
+
+    Parameters
+    ----------
+    R : numpy.ndarray, shape (trials, episodes)
+        Episode rewards.
+    block : int
+        Episodes per block.
+
+    Returns
+    -------
+    mean, std : numpy.ndarray, shape (episodes // block,)
+        Mean over trials of the per-trial block means, and their s.d. across trials.
+
+    """
+    n = R.shape[1] // block
+    per_trial = R[:, :n * block].reshape(R.shape[0], n, block).mean(axis=2)
+    return per_trial.mean(axis=0), per_trial.std(axis=0)
+
+
+def make_learner(task, model, *, grid_n=None, width=0.6, **env_kw):
+    """
+    Build the environment, the RBF grid and the action set of one learner.
+
+    Parameters
+    ----------
+    task : Task
+        The task.
+    model : state model (GPLVM, PCA or IdentityModel)
+        State model (decode / encode).
+    grid_n : int, optional
+        Centres per dimension (default ``task.latent_grid``, or ``task.full_grid``
+        for the identity model).
+    width : float
+        RBF width in grid spacings.
+    **env_kw
+        :class:`LatentEnv` options.
+
+    Returns
+    -------
+    env : LatentEnv
+    grid : RBFGrid
+    actions : numpy.ndarray, shape (A, Q)
+
+    """
+    env = LatentEnv(task, model, **env_kw)
+    if grid_n is None:
+        grid_n = task.full_grid if env.is_full else task.latent_grid
+    grid = RBFGrid(env.lower, env.upper, grid_n, width=width)
+    actions = axis_actions(env.dim, task.action_magnitude, task.diagonals)
+    return env, grid, actions
+
+
+class _Values:
+    """
+    Look-ahead values, current values and TD(0) updates for a batch of agents.
+
+    Uses the separable stencil of :meth:`RBFGrid.stencil` when the action set only
+    moves each dimension by ``-delta_k, 0`` or ``+delta_k`` (axis and diagonal
+    actions, less than one grid spacing per step): then one gathered block of
+    weights per agent gives the values of every neighbour and of the point itself,
+    and the same indices take the update. Otherwise it falls back to evaluating the
+    truncated features of every candidate (:meth:`RBFGrid.active`).
+    """
+
+    def __init__(self, grid, actions, dt):
+        self.grid = grid
+        self.steps = dt * actions
+        self.q = grid.dim
+        delta = np.abs(self.steps).max(axis=0)
+        on_stencil = np.all(np.isclose(np.abs(self.steps), 0.0)
+                            | np.isclose(np.abs(self.steps), delta), axis=None)
+        self.stencil = bool(on_stencil and np.all(delta > 0)
+                            and grid.stencil_supported(delta))
+        self.delta = delta
+        signs = np.rint(np.sign(self.steps)).astype(np.int64) + 1
+        self.combos = (signs * 3 ** np.arange(self.q)[::-1]).sum(axis=1)
+        self.centre = int((3 ** np.arange(self.q)).sum())
+
+    def lookahead(self, Wf, rowoff, S):
+        """Return (values of the candidates (B, A), value of S (B,), state for update)."""
+        if self.stencil:
+            idx, G = self.grid.stencil(S, self.delta)
+            idx += rowoff[:, None]
+            B, Q, _, L = G.shape
+            T = Wf[idx]
+            C, R = 1, L ** (Q - 1)
+            for k in range(Q - 1, -1, -1):
+                T = (T.reshape(B, C * R, L) @ G[:, k].transpose(0, 2, 1)).reshape(B, C, R, 3)
+                T = T.transpose(0, 3, 1, 2)
+                C, R = 3 * C, R // L
+            T = T.reshape(B, -1)
+            return T[:, self.combos], T[:, self.centre], (idx, G)
+        b, q = S.shape
+        a = self.steps.shape[0]
+        cand = (S[:, None, :] + self.steps[None, :, :]).reshape(-1, q)
+        cidx, cval = self.grid.active(cand, check=False)
+        k = cidx.shape[1]
+        cidx = cidx.reshape(b, a, k) + rowoff[:, None, None]
+        qv = np.einsum('bak,bak->ba', Wf[cidx], cval.reshape(b, a, k))
+        idx, val = self.grid.active(S, check=False)
+        idx += rowoff[:, None]
+        return qv, np.einsum('bk,bk->b', Wf[idx], val), (idx, val)
+
+    def value(self, Wf, rowoff, S):
+        """Return V(S) (B,) of each agent's own weights."""
+        idx, val = self.grid.active(S, check=False)
+        return np.einsum('bk,bk->b', Wf[idx + rowoff[:, None]], val)
+
+    def update(self, Wf, state, step, rowoff=None, S=None):
+        """
+        Apply ``w += step b(z)`` (step (B,) = alpha delta, 0 for idle agents).
+
+        With the stencil in more than 2 dimensions the extended block is much larger
+        than the point's own window, so the own window's features are evaluated
+        again (``rowoff`` and ``S`` needed) instead of scattering zeros.
+        """
+        idx, G = state
+        if self.stencil and self.q > 2:
+            idx, val = self.grid.active(S, check=False)
+            idx += rowoff[:, None]
+        elif self.stencil and self.q == 1:
+            val = G[:, 0, 1, :]
+        elif self.stencil:
+            val = (G[:, 0, 1, :, None] * G[:, 1, 1, None, :]).reshape(G.shape[0], -1)
+        else:
+            val = G
+        Wf[idx] += step[:, None] * val
+
+
+def train_td0(latent_model, task, *, episodes=None, steps=None, trials=1, seed=0,
+              **settings):
+    """
+    Learn value functions with TD(0) and a soft-max look-ahead policy.
+
+    Parameters
+    ----------
+    latent_model : object
+        ``decode``/``encode`` model (GPLVM, PCAModel, or ``IdentityModel`` for the
+        full-space learner).
+    task : Task
+        The task.
+    episodes, steps : int, optional
+        Default: the task's.
+    trials : int
+        Independent learners (agents), run as one batch.
+    seed : int
+        Seed of the random generator.
+    **settings
+        ``alpha, gamma, beta, dt`` (override the task's), ``grid_n``, ``width``,
+        ``init_scale`` (0.1), ``block``, ``eval_starts`` (100), ``eval_steps``,
+        ``eval_seed``, ``snapshots`` (number of trial-0 trajectories kept, 0),
+        ``tracking``, ``tau``, ``noise_std``, ``encode_method``, ``margin``,
+        ``learner`` (a name stored in the value functions' meta).
+
+    Returns
+    -------
+    TrainResult
+
+    """
+    episodes = int(task.episodes if episodes is None else episodes)
+    steps = int(task.steps if steps is None else steps)
+    trials = int(trials)
+    if episodes < 1 or steps < 1 or trials < 1:
+        raise ValueError(f'episodes, steps and trials must be >= 1, got {episodes}, {steps}, '
+                         f'{trials}')
+    s = dict(settings)
+    alpha = float(s.pop('alpha', task.alpha))
+    gamma = float(s.pop('gamma', task.gamma))
+    beta = float(s.pop('beta', task.beta))
+    dt = float(s.pop('dt', task.dt))
+    init_scale = float(s.pop('init_scale', 0.1))
+    block = int(s.pop('block', max(1, episodes // 50)))
+    eval_starts = int(s.pop('eval_starts', 100))
+    eval_steps = int(s.pop('eval_steps', steps))
+    eval_seed = int(s.pop('eval_seed', seed + 1))
+    n_snap = int(s.pop('snapshots', 0))
+    learner = s.pop('learner', type(latent_model).__name__)
+    env_kw = {k: s.pop(k) for k in ('tracking', 'tau', 'noise_std', 'encode_method', 'margin')
+              if k in s}
+    grid_kw = {k: s.pop(k) for k in ('grid_n', 'width') if k in s}
+    if s:
+        raise ValueError(f'unknown settings: {sorted(s)}')
+    task = task.with_settings(dt=dt)
+    env, grid, actions = make_learner(task, latent_model, **grid_kw, **env_kw)
+    rng = np.random.default_rng(seed)
+    W = init_scale * rng.random((trials, grid.size))
+
+    t0 = time.perf_counter()
+    vals = _Values(grid, actions, dt)
+    Wf = W.reshape(-1)
+    rowoff = np.arange(trials, dtype=np.int64) * grid.size
+    steps_a = vals.steps
+    S, y = env.sample_starts(trials, rng)
+    rewards = np.zeros((trials, episodes))
+    ep = np.zeros(trials, dtype=np.int64)
+    t_ep = np.zeros(trials, dtype=np.int64)
+    acc = np.zeros(trials)
+    active = np.ones(trials, dtype=bool)
+    agent_steps = 0
+    snap_every = max(1, episodes // n_snap) if n_snap else 0
+    snapshots, current = [], []
+    perfect = env.tracking == 'perfect'
+    n_active = trials
+    while True:
+        qv, v, state = vals.lookahead(Wf, rowoff, S)
+        a = sample_actions(qv, beta, rng)
+        S_cmd = S + steps_a[a]
+        S_new, y, r, reason, x, _ = env.step(S_cmd, y, rng)
+        v_new = qv[np.arange(trials), a] if perfect else vals.value(Wf, rowoff, S_new)
+        terminal = reason > 0
+        delta = td_error(r, v, v_new, gamma, terminal)
+        step = alpha * delta
+        if n_active < trials:
+            step *= active
+        vals.update(Wf, state, step, rowoff, S)
+        agent_steps += n_active
+        acc += r
+        t_ep += 1
+        if snap_every and active[0] and ep[0] % snap_every == 0:
+            current.append(x[0].copy())
+        S = S_new
+        ended = terminal | (t_ep >= steps)
+        ended &= active
+        if ended.any():
+            e = np.flatnonzero(ended)
+            rewards[e, ep[e]] = acc[e]
+            if snap_every and ended[0] and ep[0] % snap_every == 0:
+                snapshots.append(np.array(current))
+            if ended[0]:
+                current = []
+            ep[e] += 1
+            acc[e] = 0.0
+            t_ep[e] = 0
+            active &= ep < episodes
+            n_active = int(active.sum())
+            if not n_active:
+                break
+            e = e[ep[e] < episodes]
+            if e.size:
+                S0, y0 = env.sample_starts(e.size, rng)
+                S = S.copy()
+                y = np.array(y, copy=True)
+                S[e], y[e] = S0, y0
+    seconds = time.perf_counter() - t0
+
+    curve, curve_std = block_means(rewards, block)
+    meta = {'learner': learner, 'task': task.name, 'alpha': alpha, 'gamma': gamma,
+            'beta': beta, 'dt': dt, 'episodes': episodes, 'steps': steps,
+            'mean': env.mean.tolist(), 'scale': env.scale.tolist(),
+            'actions': actions.tolist(), 'tracking': env.tracking}
+    vfs = [ValueFunction(grid, W[i].copy(), dict(meta, trial=i, seed=seed))
+           for i in range(trials)]
+    evaluation = evaluate_greedy(W, grid, env, actions, task, n_starts=eval_starts,
+                                 steps=eval_steps, seed=eval_seed)
+    return TrainResult(vfs, rewards, curve, curve_std, block, evaluation['success_rate'],
+                       evaluation, agent_steps, seconds, env, actions, snapshots)
+
+
+def evaluate_greedy(W, grid, env, actions, task, *, n_starts=100, steps=None, seed=1,
+                    starts=None, keep_paths=10):
+    """
+    Run the greedy policies of all trials from the same held-out starts.
+
+    Parameters
+    ----------
+    W : numpy.ndarray, shape (trials, M)
+        Weights (or a single (M,) vector).
+    grid : RBFGrid
+        Basis functions of the value functions.
+    env : LatentEnv
+        The learner's environment.
+    actions : numpy.ndarray, shape (A, Q)
+        Discrete action set.
+    task : Task
+        The task.
+    n_starts : int
+        Number of held-out starts.
+    steps : int, optional
+        Steps per episode.
+    seed : int
+        Seed of the held-out starts.
+    starts : numpy.ndarray, shape (n, D), optional
+        Start postures instead of :meth:`Task.heldout_starts`.
+    keep_paths : int
+        Trial-0 paths kept (task and learner coordinates) for figures.
+
+    Returns
+    -------
+    dict
+        ``success_rate`` (over trials x starts), ``success_rate_per_trial`` (list),
+        ``success_rate_std`` (across trials), ``mean_path_length`` (m, task space,
+        of the (left) end-effector, successful episodes), ``max_constraint_error``
+        (m, over successful paths), ``violation_fraction`` (fraction of steps of
+        all episodes with constraint error above the task's tolerance),
+        ``reasons`` (count of every end), ``n_starts``, plus ``paths_x`` and
+        ``paths_z`` (lists of arrays) for figures.
+
+    """
+    W = np.atleast_2d(W)
+    steps = int(task.steps if steps is None else steps)
+    if starts is None:
+        starts = task.heldout_starts(n_starts, seed)
+    n = starts.shape[0]
+    trials = W.shape[0]
+    S0, y0 = env.starts_from_postures(starts)
+    S = np.tile(S0, (trials, 1))
+    y = np.tile(y0, (trials, 1))
+    rows = np.repeat(np.arange(trials), n)
+    B = S.shape[0]
+    rng = np.random.default_rng(seed + 7)
+    # the start itself may already be infeasible (e.g. PCA cannot represent it)
+    y_dec, var = env.decode(S)
+    y_start = y_dec if env.tracking == 'perfect' else y
+    _, reason0, x, cerr = env.evaluate(S, y_start, var)
+    alive = reason0 == 0
+    success = alive & (task.distance(x) < task.success_radius)
+    running = alive & ~success
+    end_reason = np.where(alive, 0, reason0)
+    eff0 = task.effectors(y_start)[:, 0, :]
+    length = np.zeros(B)
+    max_cerr = cerr.copy()
+    viol_steps = (cerr > (task.constraint_tol or np.inf)).astype(float)
+    n_steps = np.ones(B)
+    keep = min(keep_paths, n)
+    paths_x = [[x[i].copy()] for i in range(keep)]
+    paths_z = [[S[i].copy()] for i in range(keep)]
+    vals = _Values(grid, actions, env.task.dt)
+    Wf = np.ascontiguousarray(W).reshape(-1)
+    for _ in range(steps):
+        if not running.any():
+            break
+        k = np.flatnonzero(running)
+        qv, _, _ = vals.lookahead(Wf, rows[k] * grid.size, S[k])
+        a = np.argmax(qv, axis=1)
+        S_new, y_new, _, reason, x, cerr = env.step(S[k] + vals.steps[a], y[k], rng)
+        eff = task.effectors(y_new)[:, 0, :]
+        length[k] += np.linalg.norm(eff - eff0[k], axis=1)
+        eff0[k] = eff
+        max_cerr[k] = np.maximum(max_cerr[k], cerr)
+        viol_steps[k] += cerr > (task.constraint_tol or np.inf)
+        n_steps[k] += 1
+        S[k], y[k] = S_new, y_new
+        for j, i in enumerate(k):
+            if i < keep:
+                paths_x[i].append(x[j].copy())
+                paths_z[i].append(S_new[j].copy())
+            else:
+                break
+        term = reason > 0
+        end_reason[k[term]] = reason[term]
+        reach = ~term & (task.distance(x) < task.success_radius)
+        success[k[reach]] = True
+        running[k[term | reach]] = False
+    end_reason[running] = -1            # ran out of steps
+    per_trial = success.reshape(trials, n).mean(axis=1)
+    names = {-1: 'timeout', 0: 'reached', 1: 'obstacle', 2: 'boundary', 3: 'constraint',
+             4: 'variance'}
+    reasons = {names[c]: int((end_reason == c).sum()) for c in names}
+    return {
+        'success_rate': float(success.mean()),
+        'success_rate_per_trial': per_trial.tolist(),
+        'success_rate_std': float(per_trial.std()),
+        'mean_path_length': float(length[success].mean()) if success.any() else None,
+        'max_constraint_error': float(max_cerr[success].max()) if success.any() else None,
+        'violation_fraction': float(viol_steps.sum() / n_steps.sum()),
+        'reasons': reasons, 'n_starts': int(n), 'trials': int(trials),
+        'paths_x': [np.array(p) for p in paths_x],
+        'paths_z': [np.array(p) for p in paths_z],
+    }
