@@ -28,6 +28,18 @@ template translated to the sequence's mean): GPLVM, please apply ``project`` to 
 initial latent points when a prior object has it (fits from raw random starts
 sometimes end with a collapsed kernel lengthscale).
 
+Choosing ``sigma2``: it sets how far a sequence may bend away from its translated
+template copy, relative to the template's extent (``template_scale``). Measured on
+this project's LWR position set (``lwr_position``, 20 poses per trajectory, width 1:
+18 kept trajectories, fit as in ``latent-control-experiment dmp-interpolation``,
+150 L-BFGS-B iterations): the thesis's DLR value 1e-3 left sequences up to 0.06-0.19
+(latent units) off their template copies, so a DMP learnt on the first trajectory
+and modulated to the others missed them by 1.4-2.6 cm in task space (lines, random
+and PCA starts; 0 % success at the 3.2 mm criterion). From the ``lines`` start,
+1e-5 (deviation 0.003) and 1e-7 (4e-4) gave 100 % successes at widths 1, 3 and 5
+(median task RMSE 0.1-1.8 mm); random starts reached 88-94 % at width 1.
+Use 1e-5 to 1e-7 for data as regular as these.
+
 Sequences must have equal length; resample them first with
 :func:`latent_control.resampling.resample_sequences`.
 """
