@@ -18,16 +18,19 @@ builds them lazily and caches them; ``GPLVM.save`` stores their state.
     With sigma^2 frozen the step is a weighted least-squares step, so we run batched
     Levenberg-Marquardt on the residual ``y* - mu(z*)`` for all points at once
     (independent Q x Q systems). ``n_starts`` > 1 also starts from the next-nearest
-    training postures and keeps the smallest residual. After ``encode`` the
+    training postures and keeps the smallest residual. Points left with a residual
+    above ``retry_tol`` are retried from further neighbours and the ``gp`` estimate,
+    then from a latent grid (these local optima occur where the latent manifold
+    folds back near another training posture). After ``encode`` the
     attribute ``last_residual_`` (M,) holds ``|y* - mu(z*)|^2 / D`` and
     ``last_objective_`` (M,) the eq. 5.4 value.
 ``LLEncoder`` (method ``'ll'``, 5.3.1.1)
     LLE-style reconstruction weights of the k = 8 nearest training postures
     (sum-to-one, regularised local Gram matrix), applied to their latent points.
 ``make_bootstrap_encoder`` (method ``'gp+ml'``, 5.3.4)
-    A ``GPEncoder`` trained on the data plus random latent samples that ``ml``
-    reconstructs well and noisy training postures with their ``ml`` latent points
-    (100 + 100 by default).
+    A ``GPEncoder`` trained on the data plus random latent samples near the data
+    that ``ml`` reconstructs well (300 by default) and, optionally, noisy training
+    postures with their ``ml`` latent points.
 ``BackConstraintEncoder`` (method ``'bc'``, 5.3.1.3)
     Delegates to the back-constraint object of a BC-GPLVM.
 
@@ -102,6 +105,7 @@ class GPEncoder:
         self._prepare()
 
     def _fit(self, kernel, max_iter):
+        """Maximise the marginal likelihood from a few lengthscales; keep the best."""
         X, Z = self.X, self.Z
 
         def fun(theta):
@@ -109,12 +113,22 @@ class GPEncoder:
                 nll, _, dlog, _ = gp_neg_log_likelihood(X, KernelParams.from_log(theta), Z)
             except np.linalg.LinAlgError:
                 return 1e300, np.zeros(4)
+            if not np.isfinite(nll):
+                return 1e300, np.zeros(4)
             return nll, dlog
 
-        bounds = [(-15, 15), (-10, 10), (-25, 10), (np.log(1e-10), 10)]
-        res = minimize(fun, kernel.to_log(), jac=True, method='L-BFGS-B', bounds=bounds,
-                       options={'maxiter': int(max_iter)})
-        return KernelParams.from_log(res.x)
+        t0 = kernel.to_log()
+        bounds = [(-15, 15), (t0[1] - 7.0, t0[1] + 5.0), (-25, 10), (np.log(1e-10), 10)]
+        best_x, best_f = t0, fun(t0)[0]
+        for shift in (0.0, np.log(0.5), np.log(2.0)):
+            start = t0.copy()
+            start[1] += shift
+            res = minimize(fun, start, jac=True, method='L-BFGS-B', bounds=bounds,
+                           options={'maxiter': int(max_iter)})
+            if np.isfinite(res.fun) and res.fun < best_f:
+                best_x, best_f = res.x, res.fun
+        self.nll_ = float(best_f)
+        return KernelParams.from_log(best_x)
 
     def _prepare(self):
         p = self.kernel
@@ -184,9 +198,27 @@ class MLEncoder:
     n_starts : int
         Number of nearest training postures used as starting points (default 1, the
         thesis method).
+    retry_starts : int
+        Points whose final residual ``|y* - mu(z*)|^2 / D`` exceeds ``retry_tol`` are
+        solved again from this many further nearest training postures and the best
+        solution is kept (default 8; 0 disables). This removes the local optima that
+        the single nearest-neighbour start runs into, at extra cost only for those
+        points (and for postures off the latent manifold).
+    retry_tol : float
+        Residual threshold (normalised units squared, default 1e-8).
+    grid_starts : int
+        Points still above ``retry_tol`` after the retry are solved once more from a
+        regular grid over the latent box of the data with about ``grid_starts``
+        points (default 64, i.e. 8 x 8 in 2-D; 0 disables). Decoded latent samples
+        then find their exact preimage even where the latent manifold folds back
+        near another training posture.
+    start_encoder : object, optional
+        An encoder (e.g. the model's ``GPEncoder``) whose estimate joins the retry
+        starts; the GPLVM passes its ``gp`` encoder.
     """
 
-    def __init__(self, Z, Yn, alpha, Kinv, kernel, *, max_iter=60, tol=1e-10, n_starts=1):
+    def __init__(self, Z, Yn, alpha, Kinv, kernel, *, max_iter=60, tol=1e-10, n_starts=1,
+                 retry_starts=8, retry_tol=1e-8, grid_starts=64, start_encoder=None):
         self.Z = np.asarray(Z, dtype=float)
         self.Yn = np.asarray(Yn, dtype=float)
         self.alpha = np.asarray(alpha, dtype=float)
@@ -197,6 +229,17 @@ class MLEncoder:
         self.n_starts = int(n_starts)
         if self.n_starts < 1:
             raise ValueError(f'n_starts must be >= 1, got {n_starts}')
+        self.retry_starts = int(retry_starts)
+        self.retry_tol = float(retry_tol)
+        self.start_encoder = start_encoder
+        self.grid_starts = int(grid_starts)
+        Qd = self.Z.shape[1]
+        if self.grid_starts > 0:
+            n = max(2, int(round(self.grid_starts ** (1.0 / Qd))))
+            axes = [np.linspace(lo, hi, n) for lo, hi in zip(self.Z.min(0), self.Z.max(0))]
+            self._grid = np.stack(np.meshgrid(*axes), -1).reshape(-1, Qd)
+        else:
+            self._grid = np.zeros((0, Qd))
         N, Q = self.Z.shape
         D = self.Yn.shape[1]
         self._tree = cKDTree(self.Yn)
@@ -281,6 +324,16 @@ class MLEncoder:
             active = active[~done]
         return Zc, cost
 
+    def _best_of(self, Yn, starts):
+        """Solve from every start (M, k, Q); return the best point and residual per row."""
+        M, k, Q = starts.shape
+        Zs, cost = self._solve(np.repeat(Yn, k, axis=0) if k > 1 else Yn,
+                               starts.reshape(M * k, Q))
+        cost = cost.reshape(M, k)
+        best = np.argmin(cost, axis=1)
+        rows = np.arange(M)
+        return Zs.reshape(M, k, Q)[rows, best], cost[rows, best]
+
     def encode(self, Yn, z0=None):
         """
         Encode normalised postures by predictive-likelihood maximisation.
@@ -298,20 +351,38 @@ class MLEncoder:
         Yn = _as_batch(Yn, self.Yn.shape[1])
         M = len(Yn)
         Q = self.Z.shape[1]
+        D = self.Yn.shape[1]
+        n_train = len(self.Z)
+        k = min(self.n_starts, n_train)
         if z0 is not None:
             starts = np.asarray(z0, dtype=float).reshape(M, 1, Q)
+            k = 1
+            idx = None
         else:
-            k = min(self.n_starts, len(self.Z))
-            _, idx = self._tree.query(Yn, k=k)
-            idx = np.asarray(idx).reshape(M, k)
-            starts = self.Z[idx]
-        k = starts.shape[1]
-        Zs, cost = self._solve(np.repeat(Yn, k, axis=0), starts.reshape(M * k, Q))
-        cost = cost.reshape(M, k)
-        best = np.argmin(cost, axis=1)
-        Zout = Zs.reshape(M, k, Q)[np.arange(M), best]
-        res = cost[np.arange(M), best]
-        D = self.Yn.shape[1]
+            kq = min(k + self.retry_starts, n_train)
+            _, idx = self._tree.query(Yn, k=kq)
+            idx = np.asarray(idx).reshape(M, kq)
+            starts = self.Z[idx[:, :k]]
+        Zout, res = self._best_of(Yn, starts)
+        if self.retry_starts > 0 and idx is not None and idx.shape[1] > k:
+            redo = np.flatnonzero(res / D > self.retry_tol)
+            if redo.size:
+                more = self.Z[idx[redo, k:]]
+                if self.start_encoder is not None:
+                    zg = np.asarray(self.start_encoder.encode(Yn[redo]), dtype=float)
+                    more = np.concatenate([zg[:, None, :], more], axis=1)
+                Zr, rr = self._best_of(Yn[redo], more)
+                better = rr < res[redo]
+                Zout[redo[better]] = Zr[better]
+                res[redo[better]] = rr[better]
+        if len(self._grid) and z0 is None:
+            redo = np.flatnonzero(res / D > self.retry_tol)
+            if redo.size:
+                grid = np.broadcast_to(self._grid, (redo.size,) + self._grid.shape)
+                Zr, rr = self._best_of(Yn[redo], grid)
+                better = rr < res[redo]
+                Zout[redo[better]] = Zr[better]
+                res[redo[better]] = rr[better]
         self.last_residual_ = res / D
         ks = np.exp(-0.5 * self._il2 * sq_dist(Zout, self.Z)) * self.kernel.variance \
             + self.kernel.bias
@@ -323,7 +394,10 @@ class MLEncoder:
     def state(self):
         """Return (header, arrays); the encoder is rebuilt from the model on load."""
         return ({'type': 'MLEncoder', 'max_iter': self.max_iter, 'tol': self.tol,
-                 'n_starts': self.n_starts}, {})
+                 'n_starts': self.n_starts, 'retry_starts': self.retry_starts,
+                 'retry_tol': self.retry_tol,
+                 'grid_starts': self.grid_starts,
+                 'gp_start': self.start_encoder is not None}, {})
 
 
 class LLEncoder:
@@ -394,13 +468,14 @@ class BackConstraintEncoder:
         return {'type': 'BackConstraintEncoder'}, {}
 
 
-def _ml_from_model(model, **opts):
+def _ml_from_model(model, use_gp_start=True, **opts):
+    start = model.encoder('gp') if use_gp_start else None
     return MLEncoder(model.latent_, model._Yn, model._alpha, model._Kinv, model.kernel_,
-                     **opts)
+                     start_encoder=start, **opts)
 
 
-def make_bootstrap_encoder(model, ml, *, rng=None, n_random=100, n_noisy=100,
-                           noise=0.05, margin=0.1, accept=1e-3, max_iter=200):
+def make_bootstrap_encoder(model, ml, *, rng=None, n_random=300, n_noisy=0,
+                           noise=0.05, spread=0.1, accept=1e-3, refit=False, max_iter=200):
     """
     GP encoder bootstrapped with ``ml`` reconstructions (method ``'gp+ml'``, 5.3.4).
 
@@ -411,15 +486,24 @@ def make_bootstrap_encoder(model, ml, *, rng=None, n_random=100, n_noisy=100,
     ml : MLEncoder
     rng : numpy.random.Generator, optional
     n_random : int
-        Latent points drawn uniformly over the latent box of the data (widened by
-        ``margin`` of its size), decoded, encoded with ``ml``; those whose ``ml``
-        latent error ``|z_ml - z|^2 / mean(var Z)`` is below ``accept`` join the
-        training set with their true latent point.
+        Random latent points near the data (training latent points plus Gaussian
+        noise of ``spread`` times the latent std), decoded and encoded with ``ml``;
+        those whose ``ml`` latent error ``|z_ml - z|^2 / mean(var Z)`` is below
+        ``accept`` join the training set with their latent point. (Points far from
+        the data all decode to about the mean posture and would make the inverse map
+        ill-posed, 5.3.3.)
     n_noisy : int
         Training postures plus Gaussian noise of std ``noise`` (normalised units),
-        added with their ``ml`` latent points.
+        added with their ``ml`` latent points (the thesis added 100 random + 100
+        noisy points; on the bimanual data the noisy ones raised the fraction of
+        decoded samples with latent nMSE > 1e-3 from 0.21 to 0.38, so the default
+        is 300 random, 0 noisy; use ``n_noisy`` for robustness off the manifold).
+    refit : bool
+        Refit the GP hyperparameters on the extended set (default False: keep those of
+        the model's ``gp`` encoder, which the noisy additions can otherwise drive to
+        a degenerate all-noise optimum).
     max_iter : int
-        Hyperparameter iterations of the GP encoder.
+        Hyperparameter iterations when ``refit``.
 
     Returns
     -------
@@ -428,12 +512,11 @@ def make_bootstrap_encoder(model, ml, *, rng=None, n_random=100, n_noisy=100,
     rng = rng if rng is not None else np.random.default_rng(0)
     Z = model.latent_
     Yn = model._Yn
-    lo, hi = Z.min(axis=0), Z.max(axis=0)
-    span = hi - lo
     X_parts = [Yn]
     Z_parts = [Z]
     if n_random > 0:
-        Zr = rng.uniform(lo - margin * span, hi + margin * span, size=(n_random, Z.shape[1]))
+        Zr = Z[rng.integers(len(Z), size=n_random)] \
+            + spread * Z.std(axis=0) * rng.standard_normal((n_random, Z.shape[1]))
         Yr, _ = model.predict_normalised(Zr)
         Zml = ml.encode(Yr)
         err = np.sum((Zml - Zr) ** 2, axis=1) / max(float(np.mean(np.var(Z, axis=0))), 1e-300)
@@ -445,7 +528,9 @@ def make_bootstrap_encoder(model, ml, *, rng=None, n_random=100, n_noisy=100,
         Yno = Yn[idx] + noise * rng.standard_normal((n_noisy, Yn.shape[1]))
         X_parts.append(Yno)
         Z_parts.append(ml.encode(Yno))
-    return GPEncoder(np.vstack(X_parts), np.vstack(Z_parts), max_iter=max_iter)
+    base = model.encoder('gp').kernel
+    return GPEncoder(np.vstack(X_parts), np.vstack(Z_parts), kernel=base,
+                     fit_hyperparameters=refit, max_iter=max_iter)
 
 
 def make_encoder(method, model, rng=None, **options):
@@ -482,8 +567,12 @@ def encoder_from_state(method, model, header, arrays):
     if kind == 'GPEncoder':
         return GPEncoder.from_state(header, arrays)
     if kind == 'MLEncoder':
-        return _ml_from_model(model, max_iter=header['max_iter'], tol=header['tol'],
-                              n_starts=header['n_starts'])
+        return _ml_from_model(model, use_gp_start=header.get('gp_start', True),
+                              max_iter=header['max_iter'], tol=header['tol'],
+                              n_starts=header['n_starts'],
+                              retry_starts=header['retry_starts'],
+                              retry_tol=header['retry_tol'],
+                              grid_starts=header['grid_starts'])
     if kind == 'LLEncoder':
         return LLEncoder(model._Yn, model.latent_, k=header['k'], reg=header['reg'])
     raise ValueError(f'unknown encoder type {kind!r} for method {method!r}')

@@ -76,7 +76,7 @@ _LOG_2PI = float(np.log(2.0 * np.pi))
 INIT_METHODS = ('pca', 'mds', 'isomap', 'random', 'lines', 'best')
 ENCODERS = ('gp', 'ml', 'll', 'gp+ml', 'bc')
 # L-BFGS-B bounds on the log-hyperparameters (variance, lengthscale, bias, noise).
-_LOG_BOUNDS = ((-15.0, 15.0), (-10.0, 10.0), (-25.0, 10.0), (np.log(1e-9), 10.0))
+_LOG_BOUNDS = ((-15.0, 15.0), (-10.0, 10.0), (-25.0, 10.0), (None, 10.0))
 
 
 def cholesky_inverse(K, jitter=0.0, max_tries=8, overwrite=False):
@@ -327,6 +327,10 @@ class GPLVM:
         1e-6.
     encoder_options : dict, optional
         Per-encoder keyword options, e.g. ``{'ml': {'max_iter': 50}}``.
+    min_noise : float
+        Lower bound of the white-noise variance during optimisation (normalised
+        units, default 1e-6). Noise-free data otherwise drive it towards 0 and K's
+        condition number up, which costs decoding precision.
 
     Attributes (after ``fit``)
     --------------------------
@@ -351,7 +355,8 @@ class GPLVM:
                  fixed=(), latent_prior=True, inv_lengthscale_prior=None, normalise=True,
                  unwrap=False, template_prior=None, back_constraints=None, dynamics=None,
                  dynamics_options=None, latent_priors=(), init_options=None,
-                 best_inits=('mds', 'isomap', 'pca'), tol=1e-9, encoder_options=None):
+                 best_inits=('mds', 'isomap', 'pca'), tol=1e-9, encoder_options=None,
+                 min_noise=1e-6):
         if isinstance(latent_dim, bool) or not isinstance(latent_dim, numbers.Integral) \
                 or latent_dim < 1:
             raise ValueError(f'latent_dim must be a positive int, got {latent_dim!r}')
@@ -422,6 +427,9 @@ class GPLVM:
                 raise ValueError(f'best_inits entries must be in {INIT_METHODS[:-1]}, got {m!r}')
         self.best_inits = tuple(best_inits)
         self.tol = float(tol)
+        self.min_noise = float(min_noise)
+        if not self.min_noise > 0:
+            raise ValueError(f'min_noise must be positive, got {min_noise}')
         self.encoder_options = {k: dict(v) for k, v in (encoder_options or {}).items()}
         self._fitted = False
 
@@ -439,6 +447,7 @@ class GPLVM:
             'dynamics': self.dynamics, 'dynamics_options': self.dynamics_options,
             'init_options': self.init_options, 'best_inits': list(self.best_inits),
             'tol': self.tol, 'encoder_options': self.encoder_options,
+            'min_noise': self.min_noise,
         })
 
     # ------------------------------------------------------------------ data prep
@@ -654,7 +663,9 @@ class GPLVM:
         self.message_ = 'max_iter=0: not optimised'
         x = x0
         if max_iter > 0:
-            bounds = [(None, None)] * lat0.size + [b for b, f in zip(_LOG_BOUNDS, self._free)
+            log_bounds = list(_LOG_BOUNDS)
+            log_bounds[3] = (min(np.log(self.min_noise), self._theta0[3]), 10.0)
+            bounds = [(None, None)] * lat0.size + [b for b, f in zip(log_bounds, self._free)
                                                    if f]
             opts = {'maxiter': int(max_iter), 'ftol': self.tol, 'gtol': 1e-6,
                     'maxfun': int(max_fun) if max_fun is not None else max(15000,
@@ -669,8 +680,8 @@ class GPLVM:
             self.message_ = msg
             self.converged_ = bool(res.success)
         lat, Z, theta = self._unpack(x)
-        self._latent_params = np.array(lat, dtype=float)
-        self.latent_ = np.array(Z, dtype=float)
+        self._latent_params = np.array(lat, dtype=float, order='C')
+        self.latent_ = np.array(Z, dtype=float, order='C')
         self.kernel_ = KernelParams.from_log(theta)
         self._finalise()
         self.fit_time_ = time.perf_counter() - t0
@@ -714,6 +725,11 @@ class GPLVM:
 
     def _set_prediction_state(self, Kinv, alpha):
         p = self.kernel_
+        # C order everywhere so that a loaded model runs the same BLAS paths (bitwise
+        # identical decoding after save/load)
+        self.latent_ = np.ascontiguousarray(self.latent_)
+        Kinv = np.ascontiguousarray(Kinv)
+        alpha = np.ascontiguousarray(alpha)
         self._Kinv = Kinv
         self._alpha = alpha                        # K^-1 Yn (N, D)
         self._alpha_y = alpha * self.scale_        # in Y units

@@ -305,3 +305,24 @@ def test_save_load_round_trip(tmp_path):
     (tmp_path / 'foreign.npz').write_bytes(b'hello world')
     with pytest.raises(ModelFileError):
         load_model(tmp_path / 'foreign.npz')
+
+
+@pytest.mark.parametrize('options', [{'template_prior': True}, {'back_constraints': True},
+                                     {'dynamics': 'gpdm'}])
+def test_variant_options_build_protocol_objects(options, tmp_path):
+    t = np.tile(np.linspace(0, 1, 10), 3)
+    seq = np.repeat(np.arange(3), 10)
+    Y = np.column_stack([np.sin(3 * t) + 0.1 * seq, np.cos(2 * t), t * seq, t ** 2])
+    m = GPLVM(2, init='random', seed=0, **options).fit(Y, sequences=seq, max_iter=0)
+    assert len(m._priors) == (1 if 'back_constraints' in options else 2)
+    _check_objective_grad(m, rtol=1e-4)
+    m.fit(Y, sequences=seq, max_iter=15)
+    assert m.log_likelihood() > GPLVM(2, init='random', seed=0, **options).fit(
+        Y, sequences=seq, max_iter=0).log_likelihood()
+    m.save(tmp_path / 'v.npz')
+    m2 = GPLVM.load(tmp_path / 'v.npz')
+    Zq = m.latent_ + 0.01   # (decode(m.latent_) itself may take numpy's A @ A.T path)
+    np.testing.assert_array_equal(m2.decode(Zq)[0], m.decode(Zq)[0])
+    if 'back_constraints' in options:
+        np.testing.assert_allclose(m.encode(Y, 'bc'), m.latent_, atol=1e-10)
+        np.testing.assert_array_equal(m2.encode(Y, 'bc'), m.encode(Y, 'bc'))
