@@ -208,3 +208,35 @@ def test_tmp_gplvm_from_random_init_gives_translated_copies(seed):
     mean, _ = tmp.decode(tmp.latent_)
     nmse = np.sum((mean - Y) ** 2) / np.sum((Y - Y.mean(0)) ** 2)
     assert nmse < 1e-3, nmse
+
+
+def test_tmp_gplvm_translated_template_interpolates_lwr_position_set():
+    """Thesis 4.4.1 in miniature: translating one latent trajectory gives the others."""
+    gplvm = pytest.importorskip('latent_control.gplvm')
+    demonstrations = pytest.importorskip('latent_control.demonstrations')
+    robots = pytest.importorskip('latent_control.robots')
+    from scipy.interpolate import CubicSpline
+    demo = demonstrations.make_demonstrations('lwr_position')
+    robot = robots.make_robot('lwr')
+    labels = list(dict.fromkeys(demo.sequences.tolist()))
+    Q = np.stack([demo.Y[demo.sequences == s] for s in labels])       # (36, T, 7)
+    kept = np.append(np.arange(0, 36, 4), 35)                          # width 3
+    targets = np.array([j for a, b in zip(kept[:-1], kept[1:]) if b - a == 4
+                        for j in range(a + 1, b)])
+    k, T, D = Q[kept].shape
+    Y, seq = Q[kept].reshape(-1, D), np.repeat(kept, T)
+    success = {}
+    for sigma2 in (1e-3, 1e-5):
+        model = gplvm.GPLVM(2, init='lines', seed=0,
+                            template_prior={'sigma2': sigma2}).fit(Y, seq, 150)
+        Z = model.latent_.reshape(k, T, 2)
+        # ideal DMP modulation: the first latent trajectory translated to each
+        # spline-interpolated start (a DMP with the same start-goal difference)
+        starts = CubicSpline(kept, Z[:, 0], axis=0)(targets)
+        Zi = Z[0][None] + (starts[:, None] - Z[0, 0])
+        q = model.decode(Zi.reshape(-1, 2))[0].reshape(len(targets), T, D)
+        err = np.sqrt(np.mean(np.sum((robot.pose(q)[0] - robot.pose(Q[targets])[0]) ** 2,
+                                     axis=-1), axis=-1))
+        success[sigma2] = np.mean(err < 0.0032)                        # thesis criterion
+    assert success[1e-5] >= 0.9, success
+    assert success[1e-3] < 0.5, success      # sigma_T^2 = 1e-3 is too loose for this set
