@@ -1,0 +1,252 @@
+"""
+Thesis Table 5.3: do postures generated from the latent space keep the task constraint?
+
+Set-up (thesis 5.5.2-5.5.3, Table 5.3): for each of ``trials`` demonstration sets
+(``make_demonstrations(task, seed=trial)``: 123 ``bimanual_arms`` postures with
+the hands 0.1 m apart, or 100 ``lwr_plane`` postures with the flange on a plane)
+a 2-D GPLVM and a 2-D PCA model are learnt on the joint angles; ``n_samples``
+latent points are drawn uniformly over the bounding box of the training latent
+points, decoded (predictive mean) and counted as keeping the constraint when
+``constraint_error(task, q)`` is within the tolerance (5 mm for the hands'
+offset, 3 mm for the plane). Reported: mean and s.d. over trials of the
+percentage kept (thesis: bimanual joint space GPLVM 61.0 +- 6.2 % vs PCA
+4.9 +- 0.8 %; KUKA plane 68.2 +- 9.0 % vs 0.9 +- 0.4 %).
+
+Also (Table 5.3 top) the reconstruction RMSE x 100 (joint units, rad) of 1000
+fresh constraint-keeping postures (``make_demonstrations(task, seed=10**6,
+n=1000)``): encode (GPLVM: the ``gp`` encoder, PCA: projection), decode, compare
+(thesis: JS PCA 3.25, GPLVM 0.80; KUKA PCA 5.74, GPLVM 0.14).
+
+GPLVM settings: ch. 5 used the SE + white kernel with PCA initialisation; the
+model here is ``GPLVM(2, init='pca')`` with its defaults (SE + bias + white,
+N(0, I) latent prior, 500 L-BFGS-B iterations). ``--variants`` adds the same
+model without the latent prior (``gplvm_no_prior``), which shapes the latent
+layout and so the fraction of the bounding box that decodes well.
+
+Subcommand: ``latent-control-experiment constraint-fraction [--quick] [--tasks T,..]
+[--trials N] [--seed S] [--json PATH] [--figures DIR]``.
+"""
+
+import time
+
+import numpy as np
+
+TOLERANCES = {'bimanual_arms': 0.005, 'lwr_plane': 0.003}
+THESIS = {
+    'bimanual_arms': {'gplvm': (61.03, 6.16), 'pca': (4.92, 0.81),
+                      'rmse_x100': {'pca': 3.25, 'gplvm': 0.80}},
+    'lwr_plane': {'gplvm': (68.16, 9.01), 'pca': (0.94, 0.42),
+                  'rmse_x100': {'pca': 5.74, 'gplvm': 0.14}},
+}
+MODELS = {'gplvm': {}}
+VARIANTS = {'gplvm_no_prior': {'latent_prior': False}}
+
+
+def constraint_fraction(model, task, rng, *, n_samples=1000, tolerance=None):
+    """
+    Fraction of uniformly sampled latent points whose decoded posture keeps the constraint.
+
+    Parameters
+    ----------
+    model : GPLVM or PCAModel
+        Fitted model with ``latent_`` and ``decode``.
+    task : str
+        ``bimanual_arms`` or ``lwr_plane`` (any task of
+        :func:`latent_control.demonstrations.constraint_error`).
+    rng : numpy.random.Generator
+    n_samples : int
+    tolerance : float, optional
+        Metres; default ``TOLERANCES[task]``.
+
+    Returns
+    -------
+    fraction : float
+        In [0, 1].
+    samples : ndarray (n_samples, Q)
+    ok : ndarray of bool (n_samples,)
+    """
+    from latent_control.demonstrations import constraint_error
+    tol = TOLERANCES[task] if tolerance is None else float(tolerance)
+    Z = model.latent_
+    lo, hi = Z.min(axis=0), Z.max(axis=0)
+    samples = rng.uniform(lo, hi, size=(int(n_samples), Z.shape[1]))
+    q, _ = model.decode(samples)
+    ok = constraint_error(task, q) <= tol
+    return float(np.mean(ok)), samples, ok
+
+
+def reconstruction_rmse(model, Y_test, method='gp'):
+    """
+    RMSE (units of Y) of encoding then decoding test postures.
+
+    Parameters
+    ----------
+    model : GPLVM or PCAModel
+    Y_test : ndarray (M, D)
+    method : str
+        Encoder of the GPLVM (ignored by PCA).
+
+    Returns
+    -------
+    float
+    """
+    Z = model.encode(Y_test, method=method)
+    Y_hat, _ = model.decode(Z)
+    return float(np.sqrt(np.mean((Y_hat - Y_test) ** 2)))
+
+
+def run_task(task, *, trials=20, seed=0, n_samples=1000, max_iter=500, n_test=1000,
+             models=None, keep_examples=False):
+    """
+    Run the Table 5.3 evaluation on one task.
+
+    Parameters
+    ----------
+    task : str
+        ``bimanual_arms`` or ``lwr_plane``.
+    trials : int
+        Demonstration sets ``make_demonstrations(task, seed=seed + trial)``.
+    seed : int
+    n_samples : int
+        Latent samples per trial.
+    max_iter : int
+        GPLVM iterations.
+    n_test : int
+        Fresh postures for the reconstruction RMSE (0 skips it).
+    models : dict, optional
+        Name -> GPLVM keyword settings (default ``MODELS``).
+    keep_examples : bool
+        Keep the first trial's models and samples (for figures) under ``'_examples'``.
+
+    Returns
+    -------
+    dict
+        Percentages per trial, mean and s.d. per model, RMSE x 100, thesis values.
+    """
+    from latent_control.demonstrations import make_demonstrations
+    from latent_control.gplvm import GPLVM
+    from latent_control.pca import PCAModel
+    models = MODELS if models is None else models
+    names = ['pca'] + list(models)
+    percent = {name: [] for name in names}
+    rmse = {name: [] for name in names}
+    seconds = {name: 0.0 for name in names}
+    Y_test = None
+    if n_test:
+        Y_test = make_demonstrations(task, seed=10 ** 6, n=int(n_test)).Y
+    examples = {}
+    for trial in range(int(trials)):
+        demo = make_demonstrations(task, seed=seed + trial)
+        for name in names:
+            start = time.perf_counter()
+            if name == 'pca':
+                model = PCAModel(2).fit(demo.Y)
+            else:
+                model = GPLVM(2, init='pca', seed=seed + trial, **models[name])
+                model.fit(demo.Y, max_iter=max_iter)
+            rng = np.random.default_rng([seed, trial, 53])
+            frac, samples, ok = constraint_fraction(model, task, rng, n_samples=n_samples)
+            percent[name].append(100.0 * frac)
+            if Y_test is not None:
+                rmse[name].append(100.0 * reconstruction_rmse(model, Y_test))
+            seconds[name] += time.perf_counter() - start
+            if keep_examples and trial == 0:
+                examples[name] = {'model': model, 'samples': samples, 'ok': ok,
+                                  'Y': demo.Y}
+    result = {'task': task, 'tolerance_m': TOLERANCES[task], 'trials': int(trials),
+              'n_samples': int(n_samples), 'max_iter': int(max_iter), 'thesis': THESIS[task],
+              'percent_kept': {}, 'rmse_x100': {}, 'per_trial': percent,
+              'settings': {k: dict(v) for k, v in models.items()},
+              'seconds': {k: round(v, 3) for k, v in seconds.items()}}
+    for name in names:
+        vals = np.array(percent[name])
+        result['percent_kept'][name] = {'mean': float(vals.mean()), 'std': float(vals.std()),
+                                        'min': float(vals.min()), 'max': float(vals.max())}
+        if rmse[name]:
+            r = np.array(rmse[name])
+            result['rmse_x100'][name] = {'mean': float(r.mean()), 'std': float(r.std())}
+    if keep_examples:
+        result['_examples'] = examples
+    return result
+
+
+def _figures(results, directory):
+    from latent_control.experiments.figures import maybe_pyplot, save_figure
+    from latent_control.robots import make_robot
+    plt = maybe_pyplot()
+    if plt is None:
+        return []
+    paths = []
+    for res in results:
+        examples = res.get('_examples') or {}
+        if not examples:
+            continue
+        task = res['task']
+        robot = make_robot('lwr' if task.startswith('lwr') else task)
+        fig, axes = plt.subplots(2, len(examples), figsize=(4.2 * len(examples), 8),
+                                 squeeze=False)
+        for k, (name, ex) in enumerate(examples.items()):
+            ok = ex['ok']
+            ax = axes[0, k]
+            ax.scatter(*ex['samples'][ok].T, s=3, c='tab:blue', label='kept')
+            ax.scatter(*ex['samples'][~ok].T, s=3, c='tab:red', label='broken')
+            ax.plot(*ex['model'].latent_.T, 'ko', ms=3, mfc='none', label='data')
+            ax.set_title(f'{name}: latent space ({100 * ok.mean():.1f} % kept)')
+            q, _ = ex['model'].decode(ex['samples'])
+            ee = robot.end_effectors(q)[:, 0]
+            ee_data = robot.end_effectors(ex['Y'])[:, 0]
+            axis = (0, 1) if task == 'bimanual_arms' else (1, 2)
+            ax = axes[1, k]
+            ax.scatter(ee[ok][:, axis[0]], ee[ok][:, axis[1]], s=3, c='tab:blue')
+            ax.scatter(ee[~ok][:, axis[0]], ee[~ok][:, axis[1]], s=3, c='tab:red')
+            ax.plot(ee_data[:, axis[0]], ee_data[:, axis[1]], 'ko', ms=3, mfc='none')
+            ax.set_title('end-effector (first) ' + ('x-y' if axis == (0, 1) else 'y-z'))
+            ax.set_aspect('equal', adjustable='datalim')
+        axes[0, 0].legend(fontsize=7)
+        paths.append(save_figure(fig, directory, f'table5_3_{task}'))
+    return paths
+
+
+def run(args):
+    """Run the constraint-fraction experiment; return the JSON dict."""
+    seed = int(getattr(args, 'seed', 0) or 0)
+    quick = bool(getattr(args, 'quick', False))
+    tasks = getattr(args, 'tasks', None) or 'bimanual_arms,lwr_plane'
+    tasks = [t.strip() for t in tasks.split(',') if t.strip()]
+    for task in tasks:
+        if task not in TOLERANCES:
+            raise ValueError(f'tasks must be among {sorted(TOLERANCES)}, got {task!r}')
+    trials = getattr(args, 'trials', None) or (2 if quick else 20)
+    opts = {'trials': int(trials), 'seed': seed,
+            'n_samples': 300 if quick else 1000,
+            'max_iter': 150 if quick else 500,
+            'n_test': 100 if quick else 1000,
+            'keep_examples': bool(getattr(args, 'figures', None))}
+    if getattr(args, 'variants', False):
+        opts['models'] = {**MODELS, **VARIANTS}
+    results = [run_task(task, **opts) for task in tasks]
+    out = {'experiment': 'constraint-fraction', 'quick': quick, 'seed': seed}
+    if getattr(args, 'figures', None):
+        out['figures'] = _figures(results, args.figures)
+    for res in results:
+        res.pop('_examples', None)
+    out['tasks'] = {res['task']: res for res in results}
+    return out
+
+
+def add_commands(subparsers):
+    """Register the ``constraint-fraction`` subcommand."""
+    p = subparsers.add_parser(
+        'constraint-fraction',
+        help='Table 5.3: fraction of random latent points whose decoded posture keeps '
+             'the task constraint, GPLVM vs PCA')
+    p.add_argument('--quick', action='store_true', help='2 trials, small samples (seconds)')
+    p.add_argument('--tasks', default=None,
+                   help='comma-separated: bimanual_arms,lwr_plane (default both)')
+    p.add_argument('--trials', type=int, default=None, help='default 20 (quick: 2)')
+    p.add_argument('--variants', action='store_true',
+                   help='also fit the GPLVM without the latent prior')
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--json', default=None, help='also write the result to this file')
+    p.add_argument('--figures', default=None, help='directory for PNG figures')
+    p.set_defaults(func=run)

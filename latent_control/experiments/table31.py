@@ -1,0 +1,279 @@
+"""
+Thesis Table 3.1 / Fig. 3.9: GPLVM-MDS against PCA on synthetic GPLVM data.
+
+Set-up (thesis 3.3.1, L617-621): one draw of N = 100 true latent points
+``Z ~ N(0, I)`` in 2-D; for every lengthscale ``l`` the SE covariance ``K`` of Z
+(variance 1, plus the true noise variance 1e-7 of 3.4.2 on the diagonal); every
+one of the D data columns is an independent draw ``y_:,d ~ N(0, K)``; 12 data
+sets per (l, D). Both initialisations see the raw data (the thesis did not
+normalise its synthetic data, 3.5.2). GPLVM-MDS uses the true ``l`` and R random
+Stress starts; the error is the Procrustes nSSE against the true Z
+(:mod:`latent_control.procrustes`).
+
+Sub-result "better optima" (issue 3): on N = 100, D = 65, l = 1.41 data the
+GPLVM is fitted from the PCA, GPLVM-MDS and Isomap initialisations and from the
+true latent points (SE + bias + white kernel started at l = 1, variance 1,
+bias 0.135, noise 0.01, all optimised; latent N(0, I) prior; no normalisation),
+and the data log-likelihood (eq. 3.8, no priors) and Procrustes error are
+reported before and after fitting.
+
+Subcommand: ``latent-control-experiment table31 [--quick] [--all] [--seed S]
+[--json PATH] [--figures DIR]``.
+"""
+
+import time
+
+import numpy as np
+
+from latent_control.initialisations import initialise
+from latent_control.procrustes import procrustes_error
+
+#: Thesis Table 3.1 (GPLVM-MDS mean Procrustes nSSE), rows by lengthscale.
+THESIS_DIMS = (3, 5, 8, 14, 23, 39, 65, 108, 180, 300)
+THESIS_TABLE31 = {
+    10.0: (0.377, 0.129, 0.056, 0.036, 0.045, 0.036, 0.009, 0.005, 0.003, 0.002),
+    1.97: (0.639, 0.461, 0.283, 0.171, 0.110, 0.048, 0.038, 0.020, 0.011, 0.007),
+    1.41: (0.568, 0.596, 0.372, 0.252, 0.211, 0.216, 0.096, 0.080, 0.042, 0.030),
+    1.15: (0.736, 0.640, 0.511, 0.339, 0.343, 0.238, 0.130, 0.138, 0.083, 0.088),
+    1.0: (0.729, 0.695, 0.634, 0.457, 0.417, 0.318, 0.217, 0.184, 0.129, 0.130),
+}
+DEFAULT_LENGTHSCALES = (10.0, 1.41, 1.0)
+DEFAULT_DIMS = (3, 14, 65, 300)
+
+
+def synthetic_gplvm_data(Z, n_dims, lengthscale, rng, *, noise_variance=1e-7):
+    """
+    Draw data from the GPLVM: columns ``y_:,d ~ N(0, K + noise_variance I)``.
+
+    Parameters
+    ----------
+    Z : ndarray, shape (N, Q)
+        True latent points.
+    n_dims : int
+        D, number of independent output columns.
+    lengthscale : float
+        SE lengthscale l (variance 1).
+    rng : numpy.random.Generator
+    noise_variance : float
+        White noise on the diagonal of K (thesis: 1e-7).
+
+    Returns
+    -------
+    Y : ndarray, shape (N, D)
+        Sampled with a symmetric square root of the covariance (eigh), which stays
+        exact when K is numerically singular (large l) where Cholesky would fail.
+    """
+    Z = np.asarray(Z, dtype=float)
+    d2 = np.sum((Z[:, None, :] - Z[None, :, :]) ** 2, axis=-1)
+    K = np.exp(-d2 / (2.0 * lengthscale ** 2)) + noise_variance * np.eye(len(Z))
+    evals, evecs = np.linalg.eigh(K)
+    root = evecs * np.sqrt(np.maximum(evals, 0.0))
+    return root @ rng.standard_normal((len(Z), int(n_dims)))
+
+
+def reconstruction_errors(*, lengthscales=DEFAULT_LENGTHSCALES, dims=DEFAULT_DIMS,
+                          repetitions=12, n_points=100, n_starts=20, seed=0):
+    """
+    Procrustes errors of GPLVM-MDS and PCA against the true latent points.
+
+    Parameters
+    ----------
+    lengthscales : sequence of float
+    dims : sequence of int
+    repetitions : int
+        Data sets per (l, D), all from one draw of Z.
+    n_points : int
+        N.
+    n_starts : int
+        R, Stress starts per GPLVM-MDS run.
+    seed : int
+
+    Returns
+    -------
+    dict
+        ``rows``: one entry per (l, D) with mean and std of both errors and the
+        mean fraction of missing distances; ``mds`` / ``pca``: {l: [mean per D]}.
+    """
+    rng = np.random.default_rng(seed)
+    Z = rng.standard_normal((n_points, 2))
+    rows = []
+    table = {'mds': {}, 'pca': {}}
+    for ell in lengthscales:
+        table['mds'][str(ell)] = []
+        table['pca'][str(ell)] = []
+        for dim in dims:
+            err_mds, err_pca, missing = [], [], []
+            for rep in range(repetitions):
+                data_rng = np.random.default_rng([seed, int(dim), rep, int(1000 * ell)])
+                Y = synthetic_gplvm_data(Z, dim, ell, data_rng)
+                Zm, info = initialise('mds', Y, 2, rng=data_rng, lengthscale=ell,
+                                      n_starts=n_starts, return_info=True)
+                err_mds.append(procrustes_error(Z, Zm))
+                err_pca.append(procrustes_error(Z, initialise('pca', Y, 2)))
+                missing.append(info['missing_fraction'])
+            row = {
+                'lengthscale': ell, 'D': int(dim),
+                'mds_mean': float(np.mean(err_mds)), 'mds_std': float(np.std(err_mds)),
+                'pca_mean': float(np.mean(err_pca)), 'pca_std': float(np.std(err_pca)),
+                'missing_fraction': float(np.mean(missing)),
+                'mds_below_pca': float(np.mean(np.array(err_mds) < np.array(err_pca))),
+            }
+            thesis = THESIS_TABLE31.get(ell)
+            if thesis is not None and dim in THESIS_DIMS:
+                row['thesis_mds'] = thesis[THESIS_DIMS.index(dim)]
+            rows.append(row)
+            table['mds'][str(ell)].append(row['mds_mean'])
+            table['pca'][str(ell)].append(row['pca_mean'])
+    return {'rows': rows, 'lengthscales': list(lengthscales), 'dims': [int(d) for d in dims],
+            'repetitions': int(repetitions), 'n_starts': int(n_starts), **table}
+
+
+def better_optima(*, seeds=(0, 1, 2), max_iter=2000, n_points=100, n_dims=65,
+                  lengthscale=1.41, inits=('pca', 'mds', 'isomap', 'true')):
+    """
+    Fit the GPLVM from several initialisations on synthetic data (issue 3).
+
+    Parameters
+    ----------
+    seeds : sequence of int
+        One data set (and one draw of Z) per seed.
+    max_iter : int
+        L-BFGS-B iterations per fit.
+    n_points, n_dims : int
+        N and D of the data.
+    lengthscale : float
+        True SE lengthscale.
+    inits : sequence of str
+        Initialisations; ``'true'`` starts at the true latent points.
+
+    Returns
+    -------
+    dict
+        ``runs``: per seed and init, the data log-likelihood (eq. 3.8, no priors)
+        and Procrustes error before and after fitting, the ratio of the final
+        log-likelihood to the true start's, fitted lengthscale, seconds;
+        ``summary``: per init the worst ratio and Procrustes error over seeds.
+    """
+    from latent_control.gplvm import GPLVM
+    runs = []
+    for seed in seeds:
+        rng = np.random.default_rng([seed, 65])
+        Z = rng.standard_normal((n_points, 2))
+        Y = synthetic_gplvm_data(Z, n_dims, lengthscale, rng)
+        results = {}
+        for name in inits:
+            init = Z if name == 'true' else name
+            start = time.perf_counter()
+            before = GPLVM(2, init=init, seed=seed, normalise=False).fit(Y, max_iter=0)
+            model = GPLVM(2, init=init, seed=seed, normalise=False).fit(Y, max_iter=max_iter)
+            results[name] = {
+                'seed': int(seed), 'init': name,
+                'loglik_before': before.log_likelihood(include_priors=False),
+                'procrustes_before': procrustes_error(Z, before.latent_),
+                'loglik': model.log_likelihood(include_priors=False),
+                'procrustes': procrustes_error(Z, model.latent_),
+                'lengthscale': float(model.kernel_.lengthscale),
+                'iterations': int(model.n_iter_),
+                'seconds': round(time.perf_counter() - start, 3),
+            }
+        if 'true' in results:
+            ref = results['true']['loglik']
+            for res in results.values():
+                res['ratio_to_true'] = res['loglik'] / ref
+        runs.extend(results.values())
+    summary = {}
+    for name in inits:
+        mine = [r for r in runs if r['init'] == name]
+        summary[name] = {
+            'loglik_mean': float(np.mean([r['loglik'] for r in mine])),
+            'min_ratio_to_true': (float(min(r['ratio_to_true'] for r in mine))
+                                  if 'ratio_to_true' in mine[0] else None),
+            'max_procrustes': float(max(r['procrustes'] for r in mine)),
+            'max_procrustes_before': float(max(r['procrustes_before'] for r in mine)),
+        }
+    return {'runs': runs, 'summary': summary, 'max_iter': int(max_iter),
+            'N': int(n_points), 'D': int(n_dims), 'lengthscale': lengthscale}
+
+
+def _figures(result, directory):
+    from latent_control.experiments.figures import maybe_pyplot, save_figure
+    plt = maybe_pyplot()
+    if plt is None:
+        return []
+    table = result['table31']
+    dims = table['dims']
+    ells = sorted(table['lengthscales'])
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for i, ell in enumerate(ells):
+        shade = 0.35 + 0.65 * i / max(len(ells) - 1, 1)
+        ax.plot(dims, table['mds'][str(ell)], 'o-', color=(0.1, 0.6 * shade, 0.1, shade),
+                label=f'GPLVM-MDS l={ell:g}')
+        ax.plot(dims, table['pca'][str(ell)], 's--', color=(0.55 * shade, 0.3 * shade, 0.1,
+                                                            shade),
+                label=f'pPCA l={ell:g}')
+    ax.set_xscale('log')
+    ax.set_xlabel('number of output dimensions D')
+    ax.set_ylabel('Procrustes nSSE to true latent points')
+    ax.set_title('Fig. 3.9: mean reconstruction error')
+    ax.legend(fontsize=7)
+    paths = [save_figure(fig, directory, 'fig3_9_procrustes')]
+    optima = result.get('better_optima')
+    if optima:
+        names = list(optima['summary'])
+        fig, ax = plt.subplots(figsize=(5, 3.5))
+        for k, name in enumerate(names):
+            vals = [r['loglik'] for r in optima['runs'] if r['init'] == name]
+            ax.plot(np.full(len(vals), k), vals, 'o')
+        ax.set_xticks(range(len(names)))
+        ax.set_xticklabels(names)
+        ax.set_ylabel('log-likelihood after fit (eq. 3.8)')
+        ax.set_title(f"N={optima['N']}, D={optima['D']}, l={optima['lengthscale']}")
+        paths.append(save_figure(fig, directory, 'better_optima'))
+    return paths
+
+
+def run(args):
+    """Run the Table 3.1 reproduction and the better-optima fits; return the JSON dict."""
+    seed = int(getattr(args, 'seed', 0) or 0)
+    if getattr(args, 'quick', False):
+        grid = {'lengthscales': (1.41,), 'dims': (3, 65), 'repetitions': 2, 'n_starts': 5}
+        optima = {'seeds': (seed,), 'max_iter': 150}
+    else:
+        if getattr(args, 'all', False):
+            grid = {'lengthscales': tuple(THESIS_TABLE31), 'dims': THESIS_DIMS}
+        else:
+            grid = {'lengthscales': DEFAULT_LENGTHSCALES, 'dims': DEFAULT_DIMS}
+        grid.update(repetitions=12, n_starts=int(getattr(args, 'starts', None) or 20))
+        optima = {'seeds': tuple(seed + s for s in range(3)),
+                  'max_iter': int(getattr(args, 'max_iter', None) or 2000)}
+    start = time.perf_counter()
+    table = reconstruction_errors(seed=seed, **grid)
+    table['seconds'] = round(time.perf_counter() - start, 3)
+    result = {'experiment': 'table31', 'quick': bool(getattr(args, 'quick', False)),
+              'seed': seed, 'table31': table}
+    if not getattr(args, 'no_optima', False):
+        start = time.perf_counter()
+        result['better_optima'] = better_optima(**optima)
+        result['better_optima']['seconds'] = round(time.perf_counter() - start, 3)
+    if getattr(args, 'figures', None):
+        result['figures'] = _figures(result, args.figures)
+    return result
+
+
+def add_commands(subparsers):
+    """Register the ``table31`` subcommand."""
+    p = subparsers.add_parser(
+        'table31', help='Table 3.1 / Fig. 3.9: GPLVM-MDS vs PCA Procrustes errors on '
+                        'synthetic data, and GPLVM fits from each initialisation')
+    p.add_argument('--quick', action='store_true', help='small grid for tests (seconds)')
+    p.add_argument('--all', action='store_true',
+                   help="the thesis's full grid: 5 lengthscales x 10 dimensionalities")
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--starts', type=int, default=None, help='Stress starts R (default 20)')
+    p.add_argument('--max-iter', dest='max_iter', type=int, default=None,
+                   help='GPLVM iterations of the better-optima fits (default 2000)')
+    p.add_argument('--no-optima', dest='no_optima', action='store_true',
+                   help='skip the GPLVM fits')
+    p.add_argument('--json', default=None, help='also write the result to this file')
+    p.add_argument('--figures', default=None, help='directory for PNG figures')
+    p.set_defaults(func=run)
