@@ -60,9 +60,9 @@ class _Echo:
 
 
 def _fit(ctx, tmp_path, **params):
-    values = dict(dataset_path=str(tmp_path / 'data.npz'),
-                  model_path=str(tmp_path / 'model.npz'), max_iter=80, latent_dim=2,
-                  init='pca')
+    values = {'dataset_path': str(tmp_path / 'data.npz'),
+              'model_path': str(tmp_path / 'model.npz'), 'max_iter': 80, 'latent_dim': 2,
+              'init': 'pca'}
     values.update(params)
     node = ctx.add_node(ModelNode(context=ctx.context, parameter_overrides=_params(**values)))
     ok, message = ctx.call_trigger('/model/fit', timeout=60)
@@ -71,8 +71,8 @@ def _fit(ctx, tmp_path, **params):
 
 
 def _policy(ctx, tmp_path, **params):
-    values = dict(model_path=str(tmp_path / 'model.npz'), rate=50.0, duration=1.0,
-                  value_path=str(tmp_path / 'value.npz'))
+    values = {'model_path': str(tmp_path / 'model.npz'), 'rate': 50.0, 'duration': 1.0,
+              'value_path': str(tmp_path / 'value.npz')}
     values.update(params)
     return ctx.add_node(PolicyNode(context=ctx.context, parameter_overrides=_params(**values)))
 
