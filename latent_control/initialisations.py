@@ -100,6 +100,7 @@ def pca(Y, latent_dim, *, centre=True, eps=1e-12):
         eigenvalues of ``S_D = Y^T Y / N``; each column has mean 0 and population
         standard deviation 1. Signs are fixed so that the largest-magnitude entry
         of each eigenvector is positive (deterministic output).
+
     """
     Y, latent_dim = _check_data(Y, latent_dim)
     n_points, dim = Y.shape
@@ -143,6 +144,7 @@ def random(Y, latent_dim, *, rng=None, distribution='normal', scale=1.0):
     Returns
     -------
     Z : ndarray, shape (N, Q)
+
     """
     Y, latent_dim = _check_data(Y, latent_dim)
     rng = _as_rng(rng)
@@ -185,6 +187,7 @@ def lines(Y, latent_dim, *, sequences=None, length_to_spacing=10.0, std=1.0):
     Returns
     -------
     Z : ndarray, shape (N, Q)
+
     """
     Y, latent_dim = _check_data(Y, latent_dim)
     n_points = Y.shape[0]
@@ -226,7 +229,7 @@ def lines(Y, latent_dim, *, sequences=None, length_to_spacing=10.0, std=1.0):
 
 def initialise(method, Y, latent_dim, *, sequences=None, rng=None, **opts):
     """
-    Initial latent points for a GPLVM.
+    Compute initial latent points for a GPLVM.
 
     Parameters
     ----------
@@ -252,6 +255,7 @@ def initialise(method, Y, latent_dim, *, sequences=None, rng=None, **opts):
     -------
     Z : ndarray, shape (N, Q)
         Initial latent points.
+
     """
     if not isinstance(method, str) or method not in METHODS:
         raise ValueError(f'method must be one of {METHODS}, got {method!r}')
@@ -303,6 +307,7 @@ def gplvm_log_likelihood(Z, Y, *, kernel=None, latent_prior=True):
     -------
     float
         Log-likelihood (nats); ``-inf`` if K is numerically singular.
+
     """
     from scipy.linalg import cho_factor, cho_solve
 
@@ -388,6 +393,7 @@ def mds_dissimilarities(Y, *, lengthscale=1.0):
         Target distances (0 where missing and on the diagonal).
     w : ndarray, shape (N, N)
         Weights: 1 observed, 0 missing; zero diagonal.
+
     """
     Y = np.asarray(Y, dtype=float)
     if Y.ndim != 2 or Y.shape[0] < 2:
@@ -428,6 +434,7 @@ def stress(Z, d, w):
     Returns
     -------
     float or ndarray, shape (R,)
+
     """
     value, _ = stress_squared_and_grad(Z, d, w)
     return np.sqrt(value)
@@ -455,6 +462,7 @@ def stress_squared_and_grad(Z, d, w):
         Squared Stress per configuration.
     G : ndarray, same shape as Z
         Gradient of E.
+
     """
     Z = np.asarray(Z, dtype=float)
     single = Z.ndim == 2
@@ -538,6 +546,7 @@ def stress_mds(d, w, latent_dim, *, rng=None, n_starts=20, max_iter=500, tol=1e-
         Their Stress values.
     iterations : list of int
         L-BFGS-B iterations per chunk.
+
     """
     rng = _as_rng(rng)
     d = np.asarray(d, dtype=float)
@@ -649,6 +658,7 @@ def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, scale='unit', n_starts=20,
     Z : ndarray, shape (N, Q)
     info : dict
         Only with ``return_info=True``.
+
     """
     Y, latent_dim = _check_data(Y, latent_dim)
     rng = _as_rng(rng)
@@ -709,6 +719,7 @@ def geodesic_distances(Y, n_neighbors):
     Parameters
     ----------
     Y : array_like, shape (N, D)
+        Data.
     n_neighbors : int
         k, 1 <= k < N.
 
@@ -718,6 +729,7 @@ def geodesic_distances(Y, n_neighbors):
         Geodesic distances (symmetric, zero diagonal).
     n_components : int
         Number of connected components of the kNN graph before joining.
+
     """
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components, shortest_path
@@ -779,6 +791,7 @@ def classical_mds(D2, latent_dim):
         ``V Gamma^(1/2)`` for the Q largest eigenvalues of ``B = -1/2 H D2 H``
         (negative eigenvalues clipped to 0); eigenvector signs fixed so their
         largest-magnitude entry is positive.
+
     """
     from scipy.linalg import eigh
     D2 = np.asarray(D2, dtype=float)
@@ -834,6 +847,7 @@ def isomap(Y, latent_dim, *, n_neighbors=None, scale='unit', score=None, kernel=
     Z : ndarray, shape (N, Q)
     info : dict
         Only with ``return_info=True``.
+
     """
     Y, latent_dim = _check_data(Y, latent_dim)
     n_points = Y.shape[0]

@@ -58,6 +58,7 @@ class PCAModel:
         Normalisation, ``Yn = (Y - mean_) / scale_``.
     explained_variance_ratio_ : float
         Fraction of the normalised variance in the Q components.
+
     """
 
     def __init__(self, latent_dim=2, *, normalise=True):
@@ -84,6 +85,7 @@ class PCAModel:
         Returns
         -------
         self
+
         """
         Y = np.asarray(Y, dtype=float)
         if Y.ndim != 2:
@@ -153,6 +155,7 @@ class PCAModel:
         Parameters
         ----------
         Z : array_like, shape (Q,) or (M, Q)
+            Latent point(s).
 
         Returns
         -------
@@ -160,6 +163,7 @@ class PCAModel:
             ``mean_ + scale_ * (Z L^(1/2) U^T)`` in the units of Y.
         var : ndarray, shape (M,)
             The constant residual variance ``sigma^2`` (normalised units).
+
         """
         self._check_fitted()
         Z = self._latent_2d(Z)
@@ -173,6 +177,7 @@ class PCAModel:
         Parameters
         ----------
         z : array_like, shape (Q,)
+            One latent point.
 
         Returns
         -------
@@ -182,6 +187,7 @@ class PCAModel:
             Constant Jacobian ``diag(scale_) U L^(1/2)``.
         dvar : ndarray (Q,)
             Zeros (the variance is constant).
+
         """
         self._check_fitted()
         z = np.asarray(z, dtype=float)
@@ -206,6 +212,7 @@ class PCAModel:
         -------
         Z : ndarray, shape (M, Q)
             ``((Y - mean_) / scale_) U L^(-1/2)``.
+
         """
         self._check_fitted()
         Y = np.asarray(Y, dtype=float)
@@ -230,6 +237,7 @@ class PCAModel:
         Returns
         -------
         float
+
         """
         self._check_fitted()
         n_points, dim = self._Yn.shape
@@ -238,7 +246,7 @@ class PCAModel:
             return -np.inf
         C = self.components_ @ np.diag(self.eigenvalues_ - s2) @ self.components_.T \
             + s2 * np.eye(dim)
-        sign, logdet = np.linalg.slogdet(C)
+        _, logdet = np.linalg.slogdet(C)
         S = self._Yn.T @ self._Yn / n_points
-        return float(-0.5 * n_points * (dim * np.log(2 * np.pi) + logdet
-                                         + np.trace(np.linalg.solve(C, S))))
+        quad = np.trace(np.linalg.solve(C, S))
+        return float(-0.5 * n_points * (dim * np.log(2 * np.pi) + logdet + quad))

@@ -23,7 +23,7 @@ def _check_pair(reference, other):
     if X.ndim != 2:
         raise ValueError(f'reference must be a 2-D array (N, Q), got shape {X.shape}')
     if Y.ndim != 2 or Y.shape[0] != X.shape[0]:
-        raise ValueError(f'other must be a 2-D array (N, Q\') with the N = {X.shape[0]} '
+        raise ValueError(f'other must be a 2-D array (N, Q2) with the N = {X.shape[0]} '
                          f'rows of reference, got shape {Y.shape}')
     if X.shape[0] < 2:
         raise ValueError(f'need at least 2 points, got {X.shape[0]}')
@@ -55,6 +55,7 @@ def procrustes_align(reference, other, *, scaling=True, reflection=True):
     error : float
         nSSE of the aligned configuration against ``reference`` (see module
         docstring); 0 for a perfect match, at most 1 with scaling allowed.
+
     """
     X, Y = _check_pair(reference, other)
     q = max(X.shape[1], Y.shape[1])
@@ -83,7 +84,7 @@ def procrustes_align(reference, other, *, scaling=True, reflection=True):
 
 def procrustes_error(reference, other, **kwargs):
     """
-    nSSE between ``reference`` and ``other`` after Procrustes alignment.
+    Return the nSSE between ``reference`` and ``other`` after Procrustes alignment.
 
     Parameters
     ----------
@@ -98,5 +99,6 @@ def procrustes_error(reference, other, **kwargs):
     -------
     float
         Residual normalised sum of squared errors (thesis footnote 5).
+
     """
     return procrustes_align(reference, other, **kwargs)[1]

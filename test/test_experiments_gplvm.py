@@ -7,10 +7,9 @@ from pathlib import Path
 import subprocess
 import sys
 
+from latent_control.experiments import constraints, encoders_eval, table31
 import numpy as np
 import pytest
-
-from latent_control.experiments import constraints, encoders_eval, table31
 
 ROOT = Path(__file__).resolve().parents[1]
 

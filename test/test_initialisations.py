@@ -1,10 +1,9 @@
 """Tests for latent_control.initialisations (PCA, GPLVM-MDS, Isomap, random, lines)."""
 
-import numpy as np
-import pytest
-
 from latent_control import initialisations as ini
 from latent_control.procrustes import procrustes_error
+import numpy as np
+import pytest
 
 
 def _rng(seed=0):

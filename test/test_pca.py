@@ -1,10 +1,9 @@
 """Tests for latent_control.pca.PCAModel (the PCA baseline)."""
 
-import numpy as np
-import pytest
-
 from latent_control.initialisations import pca as pca_latent
 from latent_control.pca import PCAModel
+import numpy as np
+import pytest
 
 
 def _data(seed=0, n=120, dim=5):

@@ -1,5 +1,5 @@
 """
-Thesis Table 5.3: do postures generated from the latent space keep the task constraint?
+Thesis Table 5.3: how many postures generated from the latent space keep the constraint.
 
 Set-up (thesis 5.5.2-5.5.3, Table 5.3): for each of ``trials`` demonstration sets
 (``make_demonstrations(task, seed=trial)``: 123 ``bimanual_arms`` postures with
@@ -54,7 +54,9 @@ def constraint_fraction(model, task, rng, *, n_samples=1000, tolerance=None):
         ``bimanual_arms`` or ``lwr_plane`` (any task of
         :func:`latent_control.demonstrations.constraint_error`).
     rng : numpy.random.Generator
+        Random source.
     n_samples : int
+        Number of latent samples.
     tolerance : float, optional
         Metres; default ``TOLERANCES[task]``.
 
@@ -64,6 +66,7 @@ def constraint_fraction(model, task, rng, *, n_samples=1000, tolerance=None):
         In [0, 1].
     samples : ndarray (n_samples, Q)
     ok : ndarray of bool (n_samples,)
+
     """
     from latent_control.demonstrations import constraint_error
     tol = TOLERANCES[task] if tolerance is None else float(tolerance)
@@ -82,13 +85,16 @@ def reconstruction_rmse(model, Y_test, method='gp'):
     Parameters
     ----------
     model : GPLVM or PCAModel
+        Fitted model.
     Y_test : ndarray (M, D)
+        Test postures in the units of the training data.
     method : str
         Encoder of the GPLVM (ignored by PCA).
 
     Returns
     -------
     float
+
     """
     Z = model.encode(Y_test, method=method)
     Y_hat, _ = model.decode(Z)
@@ -107,6 +113,7 @@ def run_task(task, *, trials=20, seed=0, n_samples=1000, max_iter=500, n_test=10
     trials : int
         Demonstration sets ``make_demonstrations(task, seed=seed + trial)``.
     seed : int
+        Seed of the data sets and of every random choice in the run.
     n_samples : int
         Latent samples per trial.
     max_iter : int
@@ -122,6 +129,7 @@ def run_task(task, *, trials=20, seed=0, n_samples=1000, max_iter=500, n_test=10
     -------
     dict
         Percentages per trial, mean and s.d. per model, RMSE x 100, thesis values.
+
     """
     from latent_control.demonstrations import make_demonstrations
     from latent_control.gplvm import GPLVM

@@ -58,6 +58,7 @@ def latent_nmse(Z_hat, Z_true, Z_train):
     Returns
     -------
     ndarray (M,)
+
     """
     scale = max(float(np.mean(np.var(Z_train, axis=0))), 1e-300)
     return np.mean((np.asarray(Z_hat) - np.asarray(Z_true)) ** 2, axis=1) / scale
@@ -70,14 +71,18 @@ def near_data_samples(Z_train, n, rng, *, spread=0.2):
     Parameters
     ----------
     Z_train : ndarray (N, Q)
+        Training latent points.
     n : int
+        Number of samples.
     rng : numpy.random.Generator
+        Random source.
     spread : float
         Noise std in units of the per-dimension latent std.
 
     Returns
     -------
     ndarray (n, Q)
+
     """
     idx = rng.integers(len(Z_train), size=int(n))
     noise = rng.standard_normal((int(n), Z_train.shape[1]))
@@ -95,14 +100,18 @@ def line_jumps(model, method, rng, *, n_lines=10, line_points=400):
     method : str
         Encoder.
     rng : numpy.random.Generator
+        Random source.
     n_lines : int
+        Number of lines.
     line_points : int
+        Points per line.
 
     Returns
     -------
     dict
         ``max_jump`` (largest step / latent std over all lines), ``median_step``
         (median step / latent std), ``max_over_median``.
+
     """
     Y = model.mean_ + model.scale_ * model._Yn      # training postures in data units
     std = float(np.sqrt(np.mean(np.var(model.latent_, axis=0))))
@@ -127,9 +136,11 @@ def run_task(task, *, seed=0, n_samples=500, max_iter=500, spread=0.2, n_lines=1
     Parameters
     ----------
     task : str
+        Demonstration task (one of ``TASKS``).
     seed : int
         Demonstration set, GPLVM and sampling seed.
     n_samples : int
+        Number of latent samples.
     max_iter : int
         GPLVM iterations.
     spread : float
@@ -137,12 +148,14 @@ def run_task(task, *, seed=0, n_samples=500, max_iter=500, spread=0.2, n_lines=1
     n_lines, line_points : int
         See :func:`line_jumps`.
     encoders : sequence of str
+        Encoders to evaluate.
     keep_examples : bool
         Keep arrays for figures under ``'_examples'``.
 
     Returns
     -------
     dict
+
     """
     from latent_control.demonstrations import make_demonstrations
     from latent_control.gplvm import GPLVM
@@ -201,7 +214,7 @@ def _figures(results, directory):
                                np.where(err <= THRESHOLD, 'tab:orange', 'tab:red'))
             ax.scatter(*ex['samples'].T, s=6, facecolors='none', edgecolors='0.6')
             ax.scatter(*ex[m].T, s=4, c=colours)
-            ax.set_title(f"[{m}] {100 * np.mean(err > THRESHOLD):.1f} % > 1e-3")
+            ax.set_title(f'[{m}] {100 * np.mean(err > THRESHOLD):.1f} % > 1e-3')
             lo = ex['samples'].min(axis=0)
             hi = ex['samples'].max(axis=0)
             pad = 0.2 * (hi - lo)

@@ -23,10 +23,9 @@ Subcommand: ``latent-control-experiment table31 [--quick] [--all] [--seed S]
 
 import time
 
-import numpy as np
-
 from latent_control.initialisations import initialise
 from latent_control.procrustes import procrustes_error
+import numpy as np
 
 #: Thesis Table 3.1 (GPLVM-MDS mean Procrustes nSSE), rows by lengthscale.
 THESIS_DIMS = (3, 5, 8, 14, 23, 39, 65, 108, 180, 300)
@@ -54,6 +53,7 @@ def synthetic_gplvm_data(Z, n_dims, lengthscale, rng, *, noise_variance=1e-7):
     lengthscale : float
         SE lengthscale l (variance 1).
     rng : numpy.random.Generator
+        Random source.
     noise_variance : float
         White noise on the diagonal of K (thesis: 1e-7).
 
@@ -62,6 +62,7 @@ def synthetic_gplvm_data(Z, n_dims, lengthscale, rng, *, noise_variance=1e-7):
     Y : ndarray, shape (N, D)
         Sampled with a symmetric square root of the covariance (eigh), which stays
         exact when K is numerically singular (large l) where Cholesky would fail.
+
     """
     Z = np.asarray(Z, dtype=float)
     d2 = np.sum((Z[:, None, :] - Z[None, :, :]) ** 2, axis=-1)
@@ -79,7 +80,9 @@ def reconstruction_errors(*, lengthscales=DEFAULT_LENGTHSCALES, dims=DEFAULT_DIM
     Parameters
     ----------
     lengthscales : sequence of float
+        SE lengthscales l of the data sets.
     dims : sequence of int
+        Output dimensionalities D.
     repetitions : int
         Data sets per (l, D), all from one draw of Z.
     n_points : int
@@ -87,12 +90,14 @@ def reconstruction_errors(*, lengthscales=DEFAULT_LENGTHSCALES, dims=DEFAULT_DIM
     n_starts : int
         R, Stress starts per GPLVM-MDS run.
     seed : int
+        Seed of the data sets and of every random choice in the run.
 
     Returns
     -------
     dict
         ``rows``: one entry per (l, D) with mean and std of both errors and the
         mean fraction of missing distances; ``mds`` / ``pca``: {l: [mean per D]}.
+
     """
     rng = np.random.default_rng(seed)
     Z = rng.standard_normal((n_points, 2))
@@ -153,6 +158,7 @@ def better_optima(*, seeds=(0, 1, 2), max_iter=2000, n_points=100, n_dims=65,
         and Procrustes error before and after fitting, the ratio of the final
         log-likelihood to the true start's, fitted lengthscale, seconds;
         ``summary``: per init the worst ratio and Procrustes error over seeds.
+
     """
     from latent_control.gplvm import GPLVM
     runs = []
