@@ -21,9 +21,15 @@ chosen so that neighbouring basis functions overlap at ``overlap`` (0.5).
 Integration is exact for the linear part: over a step ``h`` of the DMP clock the
 state ``x = [y - g, v]`` evolves as ``x <- Phi(h) x + Gamma(h) u`` with the closed
 form transition ``Phi(h) = expm(A h)`` of the 2x2 system and the forcing ``u`` held at
-its value at the middle of the step (error O(h^2) in the forcing only). An open-loop
-rollout is therefore a closed-form free response plus a convolution of the forcing
-with the impulse response, with no per-step Python loop.
+its value at the middle of the step (error O(h^2) in the forcing only); steps longer
+than half the basis spacing are split into equal substeps. An open-loop rollout is
+therefore a closed-form free response plus a convolution of the forcing with the
+impulse response, with no per-step Python loop.
+
+Learning: the demonstration is interpolated by a cubic spline (start velocity from
+the first two samples) and the target forcing is regressed on the basis on at least
+5 points per basis function, so short demonstrations (20 samples for 40 basis
+functions) are reproduced as exactly as long ones.
 
 Start velocity: ``y0'`` is taken from the first two samples of the demonstration
 and kept fixed (thesis footnote 1 of ch. 4, in units of the DMP clock).
@@ -40,6 +46,7 @@ start equal to goal) uses the fixed scale 1 instead; there is no division by zer
 import math
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 from scipy.signal import fftconvolve
 
 __all__ = ['DMP', 'transition', 'transition_arrays', 'basis_centres_widths']
@@ -179,6 +186,12 @@ class DMP:
     reg : float
         Ridge regularisation of the weight regression, relative to the mean diagonal
         of the basis Gram matrix.
+    fit_points_per_basis : int
+        The forcing target is sampled on at least this many points per basis function.
+    substeps_per_basis : int
+        Integration steps are at most ``1 / (substeps_per_basis (n_basis - 1))`` of the
+        movement (longer output steps are split into equal substeps), so that the
+        midpoint forcing resolves every basis function.
 
     Attributes
     ----------
@@ -200,7 +213,8 @@ class DMP:
     """
 
     def __init__(self, n_basis=40, *, a_v=25.0, b_v=25.0 / 4.0, a_xi=25.0 / 3.0,
-                 overlap=0.5, rotate='auto', rotate_tol=0.2, reg=1e-10):
+                 overlap=0.5, rotate='auto', rotate_tol=0.2, reg=1e-10,
+                 fit_points_per_basis=5, substeps_per_basis=2):
         if not isinstance(n_basis, (int, np.integer)) or n_basis < 2:
             raise ValueError(f'n_basis must be an int >= 2, got {n_basis!r}')
         for name, val in (('a_v', a_v), ('b_v', b_v), ('a_xi', a_xi)):
@@ -214,17 +228,26 @@ class DMP:
             raise ValueError(f'rotate_tol must be >= 0, got {rotate_tol!r}')
         if not reg >= 0.0:
             raise ValueError(f'reg must be >= 0, got {reg!r}')
+        for name, val in (('fit_points_per_basis', fit_points_per_basis),
+                          ('substeps_per_basis', substeps_per_basis)):
+            if not isinstance(val, (int, np.integer)) or val < 1:
+                raise ValueError(f'{name} must be an int >= 1, got {val!r}')
+        self.fit_points_per_basis = int(fit_points_per_basis)
+        self.substeps_per_basis = int(substeps_per_basis)
+
         self.n_basis = int(n_basis)
         self.a_v, self.b_v, self.a_xi = float(a_v), float(b_v), float(a_xi)
         self.overlap = float(overlap)
         self.rotate = rotate
         self.rotate_tol = float(rotate_tol)
         self.reg = float(reg)
+        # longest integration step of the DMP clock: a fraction of the basis spacing
+        self._h_max = 1.0 / ((self.n_basis - 1) * self.substeps_per_basis)
         self.centres, self.widths = basis_centres_widths(self.n_basis, self.a_xi,
                                                          self.overlap)
         self._fitted = False
         self._running = False
-        self._last_h = None
+        self._last_dt = None
 
     # ------------------------------------------------------------------ basis
     def forcing_basis(self, s):
@@ -252,9 +275,13 @@ class DMP:
         """
         Learn the forcing-term weights from one demonstration.
 
-        The target forcing ``f = y'' - a_v (b_v (g* - y) - y')`` (derivatives w.r.t. the
-        DMP clock, second-order finite differences, the start velocity from the first
-        two samples) is regressed on the basis by (ridge) linear least squares.
+        The demonstration is interpolated by a cubic spline whose start velocity is
+        the one from the first two samples (thesis footnote 1 of ch. 4; not-a-knot at
+        the end). On ``max(T, fit_points_per_basis n_basis)`` points of it the target
+        forcing ``f = y'' - a_v (b_v (g* - y) - y')`` (derivatives of the spline w.r.t.
+        the DMP clock) is regressed on the basis by (ridge) linear least squares, so
+        that the forcing is determined everywhere even for short demonstrations
+        (T < n_basis).
 
         Parameters
         ----------
@@ -290,19 +317,22 @@ class DMP:
             if self.rotate is True or np.min(np.abs(d)) < self.rotate_tol * norm / math.sqrt(q):
                 rot = _equalising_rotation(d)
         Yw = Y @ rot.T
-        v = np.gradient(Yw, s, axis=0, edge_order=2)
-        v[0] = (Yw[1] - Yw[0]) / s[1]
-        acc = np.gradient(v, s, axis=0, edge_order=2)
+        v0w = (Yw[1] - Yw[0]) / s[1]
+        end = 'not-a-knot' if t.size >= 4 else (2, np.zeros(q))
+        spline = CubicSpline(s, Yw, axis=0, bc_type=((1, v0w), end))
+        n_fit = max(t.size, self.fit_points_per_basis * self.n_basis)
+        s_fit = np.linspace(0.0, 1.0, n_fit)
+        y_fit, v, acc = spline(s_fit), spline(s_fit, 1), spline(s_fit, 2)
         gw = Yw[-1]
-        target = acc - self.a_v * (self.b_v * (gw - Yw) - v)
-        B = self.forcing_basis(s)
+        target = acc - self.a_v * (self.b_v * (gw - y_fit) - v)
+        B = self.forcing_basis(s_fit)
         gram = B.T @ B
         gram[np.diag_indices_from(gram)] += self.reg * np.trace(gram) / self.n_basis
         self.weights_ = np.linalg.solve(gram, B.T @ target)
         self.rotation_ = rot
         self.y0_, self.goal_ = y0, goal
         self.v0_ = (Y[1] - Y[0]) / (t[1] - t[0])
-        self._v0w = v[0].copy()
+        self._v0w = v0w
         dw = gw - Yw[0]
         # dimensions whose g* - y0* vanishes (relative to the movement) get scale 1
         extent = max(float(np.ptp(Yw, axis=0).max()), 1e-300)
@@ -389,7 +419,11 @@ class DMP:
         y0w, gw = rot @ y0, rot @ goal
         vw = self._v0w.copy() if v0 is None else \
             rot @ self._vector('v0', v0, self.y0_) * (self.duration_ / tau)
-        h = dt * tau / self.duration_
+        h_out = dt * tau / self.duration_
+        sub = max(1, int(math.ceil(h_out / self._h_max - 1e-9)))
+        h = h_out / sub
+        n_out = n_steps
+        n_steps = (n_out - 1) * sub + 1
         k = np.arange(n_steps) * h
         p00, p01 = transition_arrays(k, self.a_v, self.b_v)[:2]
         out = gw + p00[:, None] * (y0w - gw) + p01[:, None] * vw
@@ -400,7 +434,7 @@ class DMP:
             g0h, g1h = transition(h, self.a_v, self.b_v)[4:]
             impulse = p00h * g0h + p01h * g1h
             out[1:] += fftconvolve(u, impulse[:, None], axes=0)[:n_steps - 1]
-        return out @ rot
+        return out[::sub] @ rot
 
     # ------------------------------------------------------------ step-by-step
     def reset(self, y0=None, goal=None, tau=1.0, v0=None):
@@ -438,6 +472,7 @@ class DMP:
         self._waug_scaled = np.hstack([self.weights_ * self._uscale,
                                        np.ones((self.n_basis, 1))])
         self._rate = self.tau / self.duration_
+        self._last_dt = None
         self._identity = bool(np.array_equal(rot, np.eye(rot.shape[0])))
         self.s = 0.0
         self.time = 0.0
@@ -479,21 +514,25 @@ class DMP:
             if v.shape != self._gw.shape:
                 raise ValueError(f'v must have shape {self._gw.shape}, got {v.shape}')
             self._buf[1] = (v if self._identity else rot @ v) / self._rate
-        h = dt * self._rate
-        if h != self._last_h:
-            p00, p01, p10, p11, g0, g1 = transition(h, self.a_v, self.b_v)
+        if dt != self._last_dt:
+            h_out = dt * self._rate
+            self._sub = max(1, int(math.ceil(h_out / self._h_max - 1e-9)))
+            self._h = h_out / self._sub
+            p00, p01, p10, p11, g0, g1 = transition(self._h, self.a_v, self.b_v)
             self._coef = np.array([[p00, p01, g0], [p10, p11, g1]])
-            self._last_h = h
-        xi = math.exp(-self.a_xi * (self.s + 0.5 * h))
-        # log psi_i = -h_i (xi - c_i)^2 as a quadratic form in xi: one small matmul
-        nd = np.exp(np.array((xi * xi, xi, 1.0)) @ self._quad) @ self._waug_scaled
+            self._last_dt = dt
+        h = self._h
         buf = self._buf
-        if nd[-1] > 1e-300:
-            buf[2] = nd[:-1] * (xi / nd[-1])
-        else:  # far beyond every centre: the nearest (last) basis dominates
-            buf[2] = xi * self.weights_[-1] * self._uscale
-        buf[:2] = self._coef @ buf
-        self.s += h
+        for _ in range(self._sub):
+            xi = math.exp(-self.a_xi * (self.s + 0.5 * h))
+            # log psi_i = -h_i (xi - c_i)^2 as a quadratic form in xi: one small matmul
+            nd = np.exp(np.array((xi * xi, xi, 1.0)) @ self._quad) @ self._waug_scaled
+            if nd[-1] > 1e-300:
+                buf[2] = nd[:-1] * (xi / nd[-1])
+            else:  # far beyond every centre: the nearest (last) basis dominates
+                buf[2] = xi * self.weights_[-1] * self._uscale
+            buf[:2] = self._coef @ buf
+            self.s += h
         self.time += dt
         yw = buf[0] + self._gw
         return yw if self._identity else yw @ rot

@@ -168,3 +168,19 @@ def test_cli_registers_both_subcommands():
     for name in ('interpolation', 'dmp-interpolation'):
         args = parser.parse_args([name, '--quick', '--methods', 'joint'])
         assert args.func is not None and args.quick
+
+
+def test_make_continuous_keeps_kinematics_and_removes_branch_jumps(robot, small_set):
+    flipped = small_set.copy()
+    # FK-equivalent branch flips and 2 pi shifts on some postures
+    flipped[2:5, :, 0] += np.pi
+    flipped[2:5, :, 1] *= -1.0
+    flipped[2:5, :, 2] += np.pi
+    flipped[6, 3:, 4] += np.pi
+    flipped[6, 3:, 5] *= -1.0
+    flipped[6, 3:, 6] += np.pi - 2 * np.pi
+    np.testing.assert_allclose(robot.pose(flipped)[0], robot.pose(small_set)[0], atol=1e-12)
+    assert np.abs(np.diff(flipped, axis=0)).max() > 3.0
+    smooth = ip.make_continuous(flipped)
+    np.testing.assert_allclose(smooth, small_set, atol=1e-9)
+    np.testing.assert_allclose(robot.swivel(smooth), robot.swivel(flipped), atol=1e-9)

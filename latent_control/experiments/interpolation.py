@@ -227,7 +227,79 @@ def make_model(method, *, seed=0, max_iter=200):
 
 
 # ------------------------------------------------------------------ data handling
-def load_set(name, *, seed=0):
+def _equivalent_postures(q):
+    """
+    Return the 8 FK-equivalent branch representatives of LWR postures.
+
+    The z-y-z groups (q1, q2, q3), (q3, q4, q5), (q5, q6, q7) satisfy
+    ``Rz(a) Ry(b) Rz(c) = Rz(a + pi) Ry(-b) Rz(c + pi)`` and the link offsets lie on
+    the z axes, so each flip leaves the flange pose and the elbow (swivel) unchanged.
+
+    Parameters
+    ----------
+    q : ndarray, shape (..., 7)
+
+    Returns
+    -------
+    ndarray, shape (8, ..., 7)
+
+    """
+    out = []
+    for flips in np.ndindex(2, 2, 2):
+        c = np.array(q, dtype=float, copy=True)
+        for group, flip in enumerate(flips):
+            if flip:
+                j = 2 * group
+                c[..., j] += np.pi
+                c[..., j + 1] *= -1.0
+                c[..., j + 2] += np.pi
+        out.append(c)
+    return np.stack(out)
+
+
+def make_continuous(Q):
+    """
+    Re-express a trajectory set so that it is continuous along poses and trajectories.
+
+    Every posture is replaced by the FK-equivalent branch representative (see
+    :func:`_equivalent_postures`, plus multiples of 2 pi per joint) nearest its
+    already processed neighbours: the previous pose of the same trajectory and the
+    same pose of the previous trajectory. Flange poses and swivel angles are
+    unchanged; joint limits are ignored (the thesis data are smooth along height and
+    along alpha or position, L299). Joint-limit-driven branch switches in the
+    generated alpha set would otherwise put jumps of pi into the data.
+
+    Parameters
+    ----------
+    Q : ndarray, shape (S, T, 7)
+        Trajectories (rad), in order along the set.
+
+    Returns
+    -------
+    ndarray, shape (S, T, 7)
+
+    """
+    Q = np.asarray(Q, dtype=float)
+    out = np.empty_like(Q)
+    for s in range(Q.shape[0]):
+        for t in range(Q.shape[1]):
+            refs = []
+            if t > 0:
+                refs.append(out[s, t - 1])
+            if s > 0:
+                refs.append(out[s - 1, t])
+            if not refs:
+                out[s, t] = Q[s, t]
+                continue
+            ref = np.mean(refs, axis=0)
+            cands = _equivalent_postures(Q[s, t])
+            cands = ref + np.mod(cands - ref + np.pi, 2.0 * np.pi) - np.pi
+            cost = sum(np.sum((cands - r) ** 2, axis=1) for r in refs)
+            out[s, t] = cands[np.argmin(cost)]
+    return out
+
+
+def load_set(name, *, seed=0, continuous=True):
     """
     Load an LWR trajectory set as an array of equal-length trajectories.
 
@@ -237,6 +309,8 @@ def load_set(name, *, seed=0):
         Which set (``lwr_alpha`` or ``lwr_position``).
     seed : int
         Seed of the data set generator.
+    continuous : bool
+        Apply :func:`make_continuous` (default).
 
     Returns
     -------
@@ -257,7 +331,8 @@ def load_set(name, *, seed=0):
         from latent_control.resampling import resample_sequences
         Yr, seqs_r = resample_sequences(Y, seqs)[:2]
         trajs = [Yr[seqs_r == s] for s in labels]
-    return np.stack(trajs), dict(demo.info or {})
+    Q = np.stack(trajs)
+    return (make_continuous(Q) if continuous else Q), dict(demo.info or {})
 
 
 class _Fitted:
@@ -355,7 +430,8 @@ def _sweep(args, *, dmp):
     for set_name in sets:
         if set_name not in SETS:
             raise ValueError(f'unknown set {set_name!r}; expected one of {tuple(SETS)}')
-        Q, _ = load_set(set_name, seed=args.seed)
+        Q, _ = load_set(set_name, seed=args.seed,
+                        continuous=not getattr(args, 'raw_branches', False))
         if args.subsample > 1:
             Q = Q[:, ::args.subsample]
         n_traj = Q.shape[0]
@@ -523,6 +599,9 @@ def _add_common(p, *, dmp):
                    help='L-BFGS-B iterations per model fit (default 150; --quick: 25)')
     p.add_argument('--subsample', type=int, default=None,
                    help='use every k-th pose of each trajectory (default 1; --quick: 2)')
+    p.add_argument('--raw-branches', action='store_true',
+                   help='use the IK branches as generated (default: re-expressed as '
+                   'FK-equivalent postures continuous across poses and trajectories)')
     p.add_argument('--figure-width', type=int, default=5,
                    help='interpolation width of the DMP latent/task-space figure')
 
