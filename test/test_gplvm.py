@@ -29,8 +29,7 @@ def _num_grad(f, x, h=1e-6):
 
 
 def _x(model):
-    theta = model.kernel_.to_log()
-    return np.concatenate([model._latent_params, theta[model._free]])
+    return model._pack(model._latent_params, model.kernel_.to_log())
 
 
 def _check_objective_grad(model, rtol=1e-5):
