@@ -1,0 +1,23 @@
+# policy defaults (any node name: `/**`). See docs/nodes.md.
+/**:
+  ros__parameters:
+    model_path: model.npz
+    mode: dmp
+    rate: 20.0
+    tau: 1.0
+    duration: 2.0
+    demo_index: 0
+    goal_tolerance: 0.02
+    timeout: 0.0
+    closed_loop: false
+    task: bimanual_arms
+    value_path: value.npz
+    max_variance: 0.5
+    encoder: gp
+    model_status_topic: model/status
+    threads: 1
+    episodes: 5000
+    steps: 1000
+    trials: 1
+    seed: 0
+    tracking: perfect

@@ -1,0 +1,8 @@
+# recorder defaults (any node name: `/**`). See docs/nodes.md.
+/**:
+  ros__parameters:
+    dataset_path: dataset.npz
+    joints: []
+    min_interval: 0.0
+    flush_interval: 0.1
+    max_age: 1.0
