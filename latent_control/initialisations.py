@@ -494,14 +494,45 @@ def stress_squared_and_grad(Z, d, w):
     return E, G
 
 
+def _stress_objective(d, w, shape):
+    """
+    Return ``fun(x) -> (sum of squared Stresses, gradient)`` for a flat stack.
+
+    The same quantity as :func:`stress_squared_and_grad`, with the constants
+    ``sum w d^2`` and ``w * d`` precomputed and the squared Stress expanded as
+    ``(sum w d^2 - 2 sum w d e + sum w e^2) / (2 den)`` to save temporaries.
+    """
+    wd = w * d
+    total = float(np.sum(wd * d))
+    den = 0.5 * total
+
+    def fun(x):
+        Z = x.reshape(shape)
+        sq = np.einsum('rnq,rnq->rn', Z, Z)
+        e2 = np.matmul(Z, np.swapaxes(Z, 1, 2))
+        e2 *= -2.0
+        e2 += sq[:, :, None]
+        e2 += sq[:, None, :]
+        np.maximum(e2, 0.0, out=e2)
+        e = np.sqrt(e2)
+        value = 0.5 * (shape[0] * total - 2.0 * np.sum(wd * e) + np.sum(w * e2)) / den
+        with np.errstate(divide='ignore'):
+            inv = np.where(e > 1e-12, 1.0 / e, 0.0)
+        A = wd * inv
+        np.subtract(w, A, out=A)
+        G = A.sum(axis=2)[:, :, None] * Z
+        G -= np.matmul(A, Z)
+        G *= 2.0 / den
+        return float(value), G.ravel()
+
+    return fun
+
+
 def _minimise_stress(Z0, d, w, max_iter, tol):
     """L-BFGS-B on the sum of the squared Stresses of a stack (R, N, Q)."""
     from scipy.optimize import minimize
     shape = Z0.shape
-
-    def fun(x):
-        E, G = stress_squared_and_grad(x.reshape(shape), d, w)
-        return float(np.sum(E)), G.ravel()
+    fun = _stress_objective(d, w, shape)
 
     res = minimize(fun, Z0.ravel(), jac=True, method='L-BFGS-B',
                    options={'maxiter': int(max_iter), 'ftol': tol * shape[0],
@@ -511,16 +542,20 @@ def _minimise_stress(Z0, d, w, max_iter, tol):
     return Z, E, int(res.nit)
 
 
-def stress_mds(d, w, latent_dim, *, rng=None, n_starts=20, max_iter=500, tol=1e-10):
+def stress_mds(d, w, latent_dim, *, rng=None, n_starts=20, max_iter=500, tol=1e-10,
+               batch=1):
     """
     Minimise the weighted Stress (eq. 3.15) from ``n_starts`` random starts.
 
     Starts are N(0, sigma^2 I) with ``sigma^2`` = mean observed ``d^2`` / (2 Q), so
-    their spread matches the target distances. All starts are stacked into one
-    L-BFGS-B problem (sum of the independent squared Stresses, analytic
-    gradient), in chunks of at most 4e6 / N^2 starts to bound memory. Points
-    without any observed distance are put at the centroid of the others; every
-    result is centred.
+    their spread matches the target distances. Each start is minimised by
+    L-BFGS-B with the analytic gradient. ``batch`` > 1 stacks that many starts
+    into one L-BFGS-B problem (the sum of their independent squared Stresses,
+    vectorised over the stack; capped at 4e6 / N^2 starts for memory); measured
+    on N = 100-123 this was slower (shared line search, the slowest start sets
+    the pace: 3.3 s vs 0.5 s for 20 starts) and stopped at higher Stress, so the
+    default is 1. Points without any observed distance are put at the centroid
+    of the others; every result is centred.
 
     Parameters
     ----------
@@ -534,9 +569,11 @@ def stress_mds(d, w, latent_dim, *, rng=None, n_starts=20, max_iter=500, tol=1e-
     n_starts : int
         R.
     max_iter : int
-        L-BFGS-B iterations per chunk.
+        L-BFGS-B iterations per problem.
     tol : float
         Relative tolerance on the squared Stress.
+    batch : int
+        Starts per L-BFGS-B problem (default 1, see above).
 
     Returns
     -------
@@ -545,7 +582,7 @@ def stress_mds(d, w, latent_dim, *, rng=None, n_starts=20, max_iter=500, tol=1e-
     stresses : ndarray, shape (R,)
         Their Stress values.
     iterations : list of int
-        L-BFGS-B iterations per chunk.
+        L-BFGS-B iterations per problem.
 
     """
     rng = _as_rng(rng)
@@ -574,7 +611,9 @@ def stress_mds(d, w, latent_dim, *, rng=None, n_starts=20, max_iter=500, tol=1e-
         raise ValueError('no observed positive distance (all w * d are 0)')
     sigma = np.sqrt(max(float(np.mean(d[observed] ** 2)), 1e-12) / (2.0 * latent_dim))
     starts = sigma * rng.standard_normal((int(n_starts), n_points, int(latent_dim)))
-    chunk = max(1, int(4e6 // (n_points * n_points)))
+    if isinstance(batch, bool) or not isinstance(batch, numbers.Integral) or batch < 1:
+        raise ValueError(f'batch must be a positive int, got {batch!r}')
+    chunk = max(1, min(int(batch), int(4e6 // (n_points * n_points))))
     Zs, Es, iters = [], [], []
     for lo in range(0, starts.shape[0], chunk):
         Z, E, nit = _minimise_stress(starts[lo:lo + chunk], d, w, max_iter, tol)
@@ -592,7 +631,7 @@ def stress_mds(d, w, latent_dim, *, rng=None, n_starts=20, max_iter=500, tol=1e-
 
 
 def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, scale='unit', n_starts=20,
-        max_iter=500, tol=1e-10, select='stress', score=None, kernel=None,
+        max_iter=500, tol=1e-10, batch=1, select='stress', score=None, kernel=None,
         latent_prior=True, return_info=False):
     """
     GPLVM-MDS: weighted-Stress MDS of the SE-kernel distances (thesis 3.1.3-3.2.1).
@@ -600,9 +639,8 @@ def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, scale='unit', n_starts=20,
     The dissimilarities come from :func:`mds_dissimilarities` (correlations of
     ``Y Y^T / D``, ``d^2 = -2 l^2 log r``, non-positive correlations missing). The
     weighted Stress (eq. 3.15) is minimised with its analytic gradient by
-    scipy's L-BFGS-B from ``n_starts`` random configurations, all stacked into one
-    problem (the R objectives are independent, so their sum is minimised; the
-    stack is split into chunks to bound memory for large N). Of the R results the
+    scipy's L-BFGS-B from ``n_starts`` random configurations (:func:`stress_mds`;
+    ``batch`` starts per problem). Of the R results the
     one with the lowest Stress (``select='stress'``, thesis 3.2.1) or the highest
     GPLVM log-likelihood (``select='likelihood'``, thesis 3.4.3) is returned,
     centred.
@@ -638,9 +676,11 @@ def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, scale='unit', n_starts=20,
         R, number of random starts. The thesis used 100-200; on N = 100 synthetic
         data 20 starts gave the same Procrustes errors at a tenth of the cost.
     max_iter : int
-        L-BFGS-B iterations per chunk of starts.
+        L-BFGS-B iterations per start.
     tol : float
-        Relative tolerance on the (summed) squared Stress.
+        Relative tolerance on the squared Stress.
+    batch : int
+        Starts per L-BFGS-B problem (:func:`stress_mds`; default 1).
     select : {'stress', 'likelihood'}
         How the best start is chosen.
     score : callable, optional
@@ -675,7 +715,7 @@ def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, scale='unit', n_starts=20,
         raise ValueError('Y has no positive correlations between postures: GPLVM-MDS has '
                          'no distances to work with')
     Zs, stresses, iters = stress_mds(d, w, latent_dim, rng=rng, n_starts=n_starts,
-                                     max_iter=max_iter, tol=tol)
+                                     max_iter=max_iter, tol=tol, batch=batch)
     if scale == 'unit':
         rms = np.sqrt(np.mean(Zs ** 2, axis=(1, 2)))
         Zs = Zs / np.where(rms > 0, rms, 1.0)[:, None, None]

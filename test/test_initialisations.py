@@ -148,12 +148,14 @@ def test_stress_zero_at_truth_and_formula():
     assert ini.stress(Z2, d, w) == pytest.approx(1.0, rel=1e-9)
 
 
-def test_stress_mds_recovers_planar_configuration_full_distances():
+@pytest.mark.parametrize('batch', [1, 5])
+def test_stress_mds_recovers_planar_configuration_full_distances(batch):
     rng = _rng(9)
     Z = rng.standard_normal((40, 2))
     d = np.sqrt(np.sum((Z[:, None] - Z[None]) ** 2, -1))
     w = 1.0 - np.eye(40)
-    Zs, stresses, _ = ini.stress_mds(d, w, 2, rng=1, n_starts=5)
+    Zs, stresses, iters = ini.stress_mds(d, w, 2, rng=1, n_starts=5, batch=batch)
+    assert len(iters) == 5 // batch
     best = Zs[np.argmin(stresses)]
     assert stresses.min() < 1e-4
     assert procrustes_error(Z, best) < 1e-6
@@ -349,6 +351,7 @@ def test_initialise_rejects_bad_input(kwargs, match):
 
 @pytest.mark.parametrize('opts, match', [
     ({'n_starts': 0}, 'n_starts'),
+    ({'batch': 0}, 'batch'),
     ({'select': 'best'}, 'select'),
     ({'lengthscale': -1.0}, 'lengthscale'),
     ({'scale': 2.0}, 'scale'),
@@ -434,3 +437,19 @@ def test_procrustes_options_and_padding():
 def test_procrustes_rejects_bad_input(ref, other, match):
     with pytest.raises(ValueError, match=match):
         procrustes_error(ref, other)
+
+
+def test_fast_stress_objective_matches_reference():
+    rng = _rng(26)
+    n = 15
+    d = np.abs(rng.standard_normal((n, n)))
+    d = d + d.T
+    np.fill_diagonal(d, 0.0)
+    w = np.triu((rng.uniform(size=(n, n)) > 0.4).astype(float), 1)
+    w = w + w.T
+    Z = rng.standard_normal((3, n, 2))
+    Z[0, 1] = Z[0, 0]                              # coincident points
+    value, grad = ini._stress_objective(d, w, Z.shape)(Z.ravel())
+    E, G = ini.stress_squared_and_grad(Z, d, w)
+    assert value == pytest.approx(np.sum(E), rel=1e-10)
+    np.testing.assert_allclose(grad.reshape(Z.shape), G, rtol=1e-9, atol=1e-12)
