@@ -44,8 +44,8 @@ from scipy.optimize import minimize
 from scipy.spatial import cKDTree
 
 from latent_control import model_file
-from latent_control.gplvm import _inv_lengthscale_prior, _LOG_BOUNDS, GPLVM
-from latent_control.kernels import cross_kernel, kernel_grads, KernelParams, se
+from latent_control.gplvm import _inv_lengthscale_prior, GPLVM
+from latent_control.kernels import cross_kernel, KernelParams, se
 
 __all__ = [
     'SparseGPLVM', 'SparsePosterior', 'sparse_bound', 'sparse_posterior', 'kmeans_inducing',
@@ -135,6 +135,10 @@ class BoundWorkspace:
         self.shape = (N, D, M, Q)
         self.ysum = self.Y.sum(axis=0)
         self.yy = float(np.einsum('ij,ij->', self.Y, self.Y))
+        self.Y1 = np.empty((N, D + 1))     # [Y, 1]: S^T Y1 = [S^T Y, column sums]
+        self.Y1[:, :D] = self.Y
+        self.Y1[:, D] = 1.0
+        self.V1 = np.empty((D + 1, M))
         self.S = np.empty((N, M))
         self.G = np.empty((N, M))
         self.T = np.empty((N, M))
@@ -150,7 +154,7 @@ def _se_cross(Z, U, params, out=None, Za=None):
 
     ``log k_nm = log phi - |z_n|^2 / (2 l^2) - |u_m|^2 / (2 l^2) + z_n.u_m / l^2``
     is built as ``[Z / l, -|z|^2 / (2 l^2), 1] @ [U / l, 1, log phi - |u|^2 / (2 l^2)]^T``
-    and clipped at ``log phi`` (the exact maximum) against round-off.
+    (round-off may exceed ``log phi`` by ~1e-16 relative: harmless, not clipped).
     """
     N, Q = Z.shape
     M = U.shape[0]
@@ -167,7 +171,6 @@ def _se_cross(Z, U, params, out=None, Za=None):
     log_phi = np.log(params.variance)
     Ua[:, Q + 1] = log_phi - 0.5 * np.einsum('ij,ij->i', Ua[:, :Q], Ua[:, :Q])
     K = np.matmul(Za, Ua.T, out=out)
-    np.minimum(K, log_phi, out=K)
     np.exp(K, out=K)
     return K
 
@@ -225,8 +228,10 @@ def sparse_bound(Y, Z, U, params, *, jitter=DEFAULT_JITTER, grad=True, workspace
 
     K_fu = SE + bias is never stored with its bias: ``Psi2`` and ``P`` are
     assembled from the SE part S and its column sums. The passes over (N, M) arrays
-    are one exp, three GEMMs of inner size M or D, one product and two skinny GEMMs;
-    the chain rule through K_uu reuses :func:`latent_control.kernels.kernel_grads`.
+    are one exp, three GEMMs of inner size M or D, one product and two skinny GEMMs.
+    The kernel algebra is that of :mod:`latent_control.kernels` (SE + bias), fused
+    here for speed; the tests check it against ``kernels.cross_kernel`` and finite
+    differences.
 
     """
     Z = np.asarray(Z, dtype=float)
@@ -242,12 +247,15 @@ def sparse_bound(Y, Z, U, params, *, jitter=DEFAULT_JITTER, grad=True, workspace
     phi, b, s2 = params.variance, params.bias, params.noise
     l2 = params.lengthscale ** 2
     S = _se_cross(Z, U, params, out=ws.S, Za=ws.Za)    # (N, M) SE part of K_fu
-    s = S.sum(axis=0)                      # (M,) column sums
+    SP = S.T @ ws.Y1                       # (M, D + 1): [S^T Y, column sums s]
+    s = SP[:, D]
     Psi2 = S.T @ S                         # SYRK
     Psi2 += b * (s[:, None] + s[None, :]) + (N * b * b)
-    P = S.T @ Y
+    P = SP[:, :D]
     P += b * ws.ysum[None, :]
-    Kuu, Kuu_se = _kuu(U, params, jitter)
+    Kuu_se = _se_cross(U, U, params)
+    Kuu = Kuu_se + b
+    Kuu.flat[::M + 1] += jitter
     L, _ = _chol_jittered(Kuu, jitter)
     Linv = _tri_inv(L)
     AAT = (Linv @ Psi2) @ Linv.T
@@ -274,8 +282,10 @@ def sparse_bound(Y, Z, U, params, *, jitter=DEFAULT_JITTER, grad=True, workspace
     # G_fu = K_fu (2 dF/dPsi2) + Y v^T with K_fu = S + b 1 1^T, then W = G_fu * S
     gcol = G_P2.sum(axis=0)                # (M,) = 1^T G_P2
     G = np.matmul(S, G_P2, out=ws.G)
-    G += np.matmul(Y, np.ascontiguousarray(v.T), out=ws.T)
-    G += b * gcol
+    V1 = ws.V1
+    V1[:D] = v.T
+    V1[D] = b * gcol
+    G += np.matmul(ws.Y1, V1, out=ws.T)    # + Y v^T + b 1 g^T
     sumG = float(s @ gcol + N * b * gcol.sum() + ws.ysum @ v.sum(axis=0))
     G *= S
     ZA = ws.ZA
@@ -297,9 +307,14 @@ def sparse_bound(Y, Z, U, params, *, jitter=DEFAULT_JITTER, grad=True, workspace
     dU = (WtZ[:, :Q] - wb[:, None] * U) / l2
     dlog[1] = r2w / l2
     dlog[2] = b * sumG
-    dU2, dlog2 = kernel_grads(U, params, G_uu, Kse=Kuu_se)
-    dU += dU2
-    dlog[:3] += dlog2[:3]
+    # chain rule through K_uu = SE(U, U) + b + jitter I (G_uu symmetric)
+    Wu = G_uu * Kuu_se
+    wu = Wu.sum(axis=1)
+    WuU = Wu @ U
+    dU += (2.0 / l2) * (WuU - wu[:, None] * U)
+    dlog[0] += wu.sum()
+    dlog[1] += 2.0 * (wu @ np.einsum('ij,ij->i', U, U) - np.einsum('ij,ij->', WuU, U)) / l2
+    dlog[2] += b * G_uu.sum()
     G0 = -0.5 * D / s2                     # dF/d psi0
     dlog[0] += phi * N * G0
     dlog[2] += b * N * G0
@@ -456,59 +471,134 @@ def _as_rng(rng):
     raise ValueError(f'rng must be a numpy.random.Generator, an int or None, got {rng!r}')
 
 
-class SparseMLEncoder:
-    """
-    ``ml`` encoder of a sparse model: the GPLVM's batched LM on the sparse predictor.
+def _sparse_ml_encoder_class():
+    """Build :class:`SparseMLEncoder` lazily (encoders imports gplvm, gplvm imports us)."""
+    from latent_control.encoders import _as_batch, MLEncoder
 
-    :class:`latent_control.encoders.MLEncoder` evaluates ``mu(z) = k(z, B) W`` for a
-    basis B; for the sparse model the basis is the M inducing inputs (weights
-    ``alpha`` (M, D), variance matrix ``C``) while the starting point is still the
-    latent point of the nearest *training* posture, found here and passed as ``z0``.
+    class SparseMLEncoder(MLEncoder):
+        """
+        ``ml`` encoder of a sparse model: the GPLVM's batched LM on the sparse predictor.
+
+        :class:`latent_control.encoders.MLEncoder` evaluates ``mu(z) = k(z, B) W`` on a
+        basis B; here B is the M inducing inputs (weights ``alpha`` (M, D), variance
+        matrix ``C``), while the starting points are, as in the thesis, the latent
+        points of the nearest *training* postures (then the next-nearest ones, the
+        ``gp`` estimate and a grid over the latent box of the data for points whose
+        residual stays above ``retry_tol``; the same policy as MLEncoder).
+
+        Parameters
+        ----------
+        Z : array (N, Q)
+            Training latent points (starting points).
+        Yn : array (N, D)
+            Normalised training postures (nearest-neighbour search).
+        posterior : SparsePosterior
+            The fitted sparse predictor.
+        **options
+            Keyword options of MLEncoder (``max_iter``, ``tol``, ``n_starts``,
+            ``retry_starts``, ``retry_tol``, ``grid_starts``, ``start_encoder``).
+
+        """
+
+        def __init__(self, Z, Yn, posterior, **options):
+            super().__init__(posterior.U, Yn, posterior.alpha, posterior.C,
+                             posterior.params, **options)
+            self.posterior = posterior
+            self.Z_train = np.asarray(Z, dtype=float)
+            if self.grid_starts > 0:
+                Qd = self.Z_train.shape[1]
+                n = max(2, int(round(self.grid_starts ** (1.0 / Qd))))
+                axes = [np.linspace(lo, hi, n)
+                        for lo, hi in zip(self.Z_train.min(0), self.Z_train.max(0))]
+                self._grid = np.stack(np.meshgrid(*axes), -1).reshape(-1, Qd)
+
+        def _retry(self, Yn, Z, res, redo, starts):
+            Zr, rr = self._best_of(Yn[redo], starts)
+            better = rr < res[redo]
+            Z[redo[better]] = Zr[better]
+            res[redo[better]] = rr[better]
+
+        def encode(self, Yn, z0=None):
+            """
+            Encode normalised postures by predictive-likelihood maximisation.
+
+            Parameters
+            ----------
+            Yn : array (D,) or (M, D)
+                Normalised postures.
+            z0 : array (M, Q), optional
+                Starting points (default: latent points of the nearest training
+                postures, with the retries described in the class docstring).
+
+            Returns
+            -------
+            Z : array (M, Q)
+
+            """
+            Yn = _as_batch(Yn, self.Yn.shape[1])
+            M, D = Yn.shape
+            Q = self.Z_train.shape[1]
+            n_train = len(self.Z_train)
+            if z0 is not None:
+                Z, res = self._best_of(Yn, np.asarray(z0, dtype=float).reshape(M, 1, Q))
+            else:
+                k = min(self.n_starts, n_train)
+                kq = min(k + self.retry_starts, n_train)
+                _, idx = self._tree.query(Yn, k=kq)
+                idx = np.asarray(idx).reshape(M, kq)
+                Z, res = self._best_of(Yn, self.Z_train[idx[:, :k]])
+                redo = np.flatnonzero(res / D > self.retry_tol)
+                if redo.size and (kq > k or self.start_encoder is not None):
+                    more = self.Z_train[idx[redo, k:]]
+                    if self.start_encoder is not None:
+                        zg = np.asarray(self.start_encoder.encode(Yn[redo]), dtype=float)
+                        more = np.concatenate([zg[:, None, :], more], axis=1)
+                    self._retry(Yn, Z, res, redo, more)
+                redo = np.flatnonzero(res / D > self.retry_tol)
+                if redo.size and len(self._grid):
+                    grid = np.broadcast_to(self._grid, (redo.size,) + self._grid.shape)
+                    self._retry(Yn, Z, res, redo, grid)
+            self.last_residual_ = res / D
+            _, var = self.posterior.predict(Z)
+            self.last_objective_ = res / (2.0 * np.maximum(var, 1e-300))
+            return Z
+
+        def state(self):
+            """Return (header, arrays); the encoder is rebuilt from the model on load."""
+            header, arrays = super().state()
+            header['type'] = 'SparseMLEncoder'
+            return header, arrays
+
+    return SparseMLEncoder
+
+
+def make_sparse_ml_encoder(Z, Yn, posterior, **options):
+    """
+    Build the ``ml`` encoder of a sparse model (see ``SparseMLEncoder`` inside).
 
     Parameters
     ----------
     Z : array (N, Q)
         Training latent points (starting points).
     Yn : array (N, D)
-        Normalised training postures (nearest-neighbour search).
+        Normalised training postures.
     posterior : SparsePosterior
+        The fitted sparse predictor.
     **options
-        ``max_iter``, ``tol`` of the MLEncoder (``n_starts`` must be 1).
+        Keyword options of :class:`latent_control.encoders.MLEncoder`.
+
+    Returns
+    -------
+    MLEncoder subclass instance
 
     """
+    global SparseMLEncoder
+    if SparseMLEncoder is None:
+        SparseMLEncoder = _sparse_ml_encoder_class()
+    return SparseMLEncoder(Z, Yn, posterior, **options)
 
-    def __init__(self, Z, Yn, posterior, **options):
-        from latent_control.encoders import MLEncoder
-        if int(options.get('n_starts', 1)) != 1:
-            raise ValueError('the sparse ml encoder supports n_starts=1 only')
-        options.pop('n_starts', None)
-        self.Z = np.asarray(Z, dtype=float)
-        self._ml = MLEncoder(posterior.U, Yn, posterior.alpha, posterior.C, posterior.params,
-                             **options)
-        self.max_iter = self._ml.max_iter
-        self.tol = self._ml.tol
 
-    @property
-    def last_residual_(self):
-        """Return ``|y* - mu(z*)|^2 / D`` (M,) of the last ``encode``."""
-        return self._ml.last_residual_
-
-    @property
-    def last_objective_(self):
-        """Return the eq. 5.4 objective (M,) of the last ``encode``."""
-        return self._ml.last_objective_
-
-    def encode(self, Yn, z0=None):
-        """Encode normalised postures (D,) or (M, D) -> (M, Q)."""
-        Yn = np.atleast_2d(np.asarray(Yn, dtype=float))
-        if z0 is None:
-            _, idx = self._ml._tree.query(Yn)
-            z0 = self.Z[np.asarray(idx).ravel()]
-        return self._ml.encode(Yn, z0=z0)
-
-    def state(self):
-        """Return (header, arrays); rebuilt from the model on load."""
-        return {'type': 'SparseMLEncoder', 'max_iter': self.max_iter, 'tol': self.tol}, {}
+SparseMLEncoder = None
 
 
 class _SubsetView:
@@ -518,6 +608,7 @@ class _SubsetView:
         self.latent_ = model.latent_[idx]
         self._Yn = model._Yn[idx]
         self.predict_normalised = model.predict_normalised
+        self.encoder = model.encoder
 
 
 class SparseGPLVM(GPLVM):
@@ -551,6 +642,10 @@ class SparseGPLVM(GPLVM):
     max_dense_init : int
         ``init='mds' | 'isomap' | 'best'`` build N x N matrices; above this N
         (default 5000) they raise ``ValueError`` (use ``'pca'``).
+    optimizer_options : dict, optional
+        Overrides of the L-BFGS-B options ``maxcor`` (default 10), ``ftol`` (default
+        ``tol``), ``gtol`` (default 1e-6), ``maxls``. GPy's defaults are
+        ``{'ftol': 1e7 * eps, 'gtol': 1e-5}``.
     **settings
         The keyword settings of :class:`latent_control.gplvm.GPLVM`.
 
@@ -574,7 +669,7 @@ class SparseGPLVM(GPLVM):
 
     def __init__(self, latent_dim=2, *, n_inducing=100, inducing='kmeans',
                  optimise_inducing=True, jitter=DEFAULT_JITTER, encoder_points=1000,
-                 max_dense_init=5000, **settings):
+                 max_dense_init=5000, optimizer_options=None, **settings):
         super().__init__(latent_dim, **settings)
         if isinstance(n_inducing, bool) or not isinstance(n_inducing, numbers.Integral) \
                 or n_inducing < 1:
@@ -600,6 +695,12 @@ class SparseGPLVM(GPLVM):
         if self.encoder_points < 3:
             raise ValueError(f'encoder_points must be >= 3, got {encoder_points}')
         self.max_dense_init = int(max_dense_init)
+        allowed = ('maxcor', 'ftol', 'gtol', 'maxls')
+        opts = dict(optimizer_options or {})
+        for key in opts:
+            if key not in allowed:
+                raise ValueError(f'optimizer_options keys must be in {allowed}, got {key!r}')
+        self.optimizer_options = opts
 
     def settings(self):
         """Return the constructor settings as a JSON-serialisable dict."""
@@ -608,7 +709,8 @@ class SparseGPLVM(GPLVM):
                   'inducing': self.inducing if isinstance(self.inducing, str) else 'array',
                   'optimise_inducing': self.optimise_inducing, 'jitter': self.jitter,
                   'encoder_points': self.encoder_points,
-                  'max_dense_init': self.max_dense_init})
+                  'max_dense_init': self.max_dense_init,
+                  'optimizer_options': self.optimizer_options})
         return s
 
     # ------------------------------------------------------------------ objective
@@ -620,8 +722,7 @@ class SparseGPLVM(GPLVM):
             U = x[n_lat:n_lat + n_u].reshape(-1, self.latent_dim)
         else:
             U = self._U0
-        theta = self._theta0.copy()
-        theta[self._free] = x[n_lat + n_u:]
+        theta, self._chain = self._opt_to_hyper(x[n_lat + n_u:])
         if self._param is None:
             Z = lat.reshape(-1, self.latent_dim)
         else:
@@ -668,7 +769,7 @@ class SparseGPLVM(GPLVM):
         n_u = self._n_u_params
         if n_u:
             g[n_lat:n_lat + n_u] = dU.ravel()
-        g[n_lat + n_u:] = dlog[self._free]
+        g[n_lat + n_u:] = dlog[self._free] * self._chain
         return f, g.copy()
 
     # ------------------------------------------------------------------ fitting
@@ -728,10 +829,12 @@ class SparseGPLVM(GPLVM):
         self._n_u_params = U0.size if self.optimise_inducing else 0
         self._theta0 = self.kernel.to_log()
         self._free = self._free_mask()
+        self._floor = np.zeros(4)
+        self._floor[3] = min(self.min_noise, 0.5 * self.kernel.noise)
         self._jitter_max = 0.0
         self._n_failures = 0
         parts = [lat0, U0.ravel()] if self.optimise_inducing else [lat0]
-        x0 = np.concatenate(parts + [self._theta0[self._free]])
+        x0 = np.concatenate(parts + [self._hyper_to_opt(self._theta0)])
         self._grad_buf = np.empty_like(x0)
         self.n_iter_ = 0
         self.n_fev_ = 0
@@ -739,14 +842,12 @@ class SparseGPLVM(GPLVM):
         self.message_ = 'max_iter=0: not optimised'
         x = x0
         if max_iter > 0:
-            bounds = [(None, None)] * (lat0.size + self._n_u_params) + \
-                [b for b, f in zip(_LOG_BOUNDS, self._free) if f]
             opts = {'maxiter': int(max_iter), 'ftol': self.tol, 'gtol': 1e-6,
                     'maxfun': int(max_fun) if max_fun is not None else max(15000,
                                                                            2 * max_iter),
-                    'maxcor': 20}
-            res = minimize(self._fun, x0, jac=True, method='L-BFGS-B', bounds=bounds,
-                           options=opts)
+                    'maxcor': 10}
+            opts.update(self.optimizer_options)
+            res = minimize(self._fun, x0, jac=True, method='L-BFGS-B', options=opts)
             x = res.x
             self.n_iter_ = int(res.nit)
             self.n_fev_ = int(res.nfev)
@@ -897,6 +998,11 @@ class SparseGPLVM(GPLVM):
         rng = np.random.default_rng(0 if self.seed is None else self.seed)
         return np.sort(rng.choice(N, size=self.encoder_points, replace=False))
 
+    def _ml_encoder(self, use_gp_start=True, **opts):
+        start = self.encoder('gp') if use_gp_start else None
+        return make_sparse_ml_encoder(self.latent_, self._Yn, self.posterior_,
+                                      start_encoder=start, **opts)
+
     def encoder(self, method='gp'):
         """Return the (cached) encoder object for ``method`` (see ``encode``)."""
         self._check_fitted()
@@ -915,12 +1021,11 @@ class SparseGPLVM(GPLVM):
             idx = self._encoder_subset()
             enc = encoders.GPEncoder(self._Yn[idx], self.latent_[idx], **opts)
         elif method == 'ml':
-            enc = SparseMLEncoder(self.latent_, self._Yn, self.posterior_, **opts)
+            enc = self._ml_encoder(**opts)
         elif method == 'll':
             enc = encoders.LLEncoder(self._Yn, self.latent_, **opts)
         else:
-            ml = SparseMLEncoder(self.latent_, self._Yn, self.posterior_,
-                                 **opts.pop('ml_options', {}))
+            ml = self._ml_encoder(**opts.pop('ml_options', {}))
             view = _SubsetView(self, self._encoder_subset())
             enc = encoders.make_bootstrap_encoder(view, ml, rng=self._rng, **opts)
         self._encoders[method] = enc
@@ -1038,8 +1143,10 @@ class SparseGPLVM(GPLVM):
             prefix = f'encoder.{name}.'
             a = {k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)}
             if h.get('type') == 'SparseMLEncoder':
-                enc = SparseMLEncoder(Z, Yn, model.posterior_, max_iter=h['max_iter'],
-                                      tol=h['tol'])
+                enc = model._ml_encoder(
+                    use_gp_start=h.get('gp_start', True), max_iter=h['max_iter'],
+                    tol=h['tol'], n_starts=h['n_starts'], retry_starts=h['retry_starts'],
+                    retry_tol=h['retry_tol'], grid_starts=h['grid_starts'])
             else:
                 enc = encoders.encoder_from_state(name, model, h, a)
             model._encoders[name] = enc
