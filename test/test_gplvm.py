@@ -325,3 +325,20 @@ def test_variant_options_build_protocol_objects(options, tmp_path):
     if 'back_constraints' in options:
         np.testing.assert_allclose(m.encode(Y, 'bc'), m.latent_, atol=1e-10)
         np.testing.assert_array_equal(m2.encode(Y, 'bc'), m.encode(Y, 'bc'))
+
+
+@pytest.mark.parametrize('N', [20, 150, 301])
+def test_spd_inverse_blocked(N):
+    from latent_control.gplvm import spd_inverse
+    rng = np.random.default_rng(N)
+    Z = rng.standard_normal((N, 2))
+    K = kernel_matrix(Z, KernelParams(1.0, 0.7, 0.1, 1e-3))
+    K0 = K.copy()
+    Kinv, logdet, jit = spd_inverse(K)
+    np.testing.assert_array_equal(K, K0)   # input untouched
+    assert jit == 0.0
+    np.testing.assert_allclose(Kinv @ K, np.eye(N), atol=1e-8)
+    assert logdet == pytest.approx(np.linalg.slogdet(K)[1], rel=1e-10, abs=1e-8)
+    # a singular matrix falls back to the jittered Cholesky
+    Kinv, logdet, jit = spd_inverse(np.ones((N, N)))
+    assert jit > 0 and np.all(np.isfinite(Kinv))
