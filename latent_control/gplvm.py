@@ -63,6 +63,7 @@ import numbers
 import time
 
 import numpy as np
+import scipy.linalg.blas as blas
 import scipy.linalg.lapack as lapack
 from scipy.optimize import minimize
 
@@ -826,6 +827,8 @@ class GPLVM:
         self._half_inv_l2 = -0.5 / p.lengthscale ** 2
         self._kss = p.variance + p.bias
         self._Zsq = np.einsum('ij,ij->i', self.latent_, self.latent_)
+        Lk, info = lapack.dpotrf(Kinv, lower=1, clean=1)
+        self._Lk = Lk if info == 0 else None     # Fortran-ordered lower factor of K^-1
 
     def _check_fitted(self):
         if not self._fitted:
@@ -865,14 +868,16 @@ class GPLVM:
         return Z
 
     def _kstar(self, Z):
-        """SE + bias cross kernel (M, N) between Z and the training latent points."""
-        d2 = np.einsum('ij,ij->i', Z, Z)[:, None] + self._Zsq[None, :] \
-            - 2.0 * (Z @ self.latent_.T)
+        """SE part (M, N) of the cross kernel to the training points (Fortran order)."""
+        d2 = self.latent_ @ Z.T
+        d2 *= -2.0
+        d2 += self._Zsq[:, None]
+        d2 += np.einsum('ij,ij->i', Z, Z)[None, :]
         np.maximum(d2, 0.0, out=d2)
         d2 *= self._half_inv_l2
         np.exp(d2, out=d2)
         d2 *= self.kernel_.variance
-        return d2
+        return d2.T
 
     def decode(self, Z):
         """
@@ -897,9 +902,19 @@ class GPLVM:
         ks += self.kernel_.bias
         mean = ks @ self._alpha_y
         mean += self.mean_
-        var = self._kss - np.einsum('ij,ij->i', ks @ self._Kinv, ks)
-        np.maximum(var, 0.0, out=var)
+        var = self._variance(ks)
         return mean, var
+
+    def _variance(self, ks):
+        """``k** - k*^T K^-1 k*`` for rows ks (M, N) of SE + bias (may overwrite ks)."""
+        if self._Lk is not None and ks.shape[0] > 4 and ks.flags['F_CONTIGUOUS']:
+            # K^-1 = Lk Lk^T: one triangular product (half a GEMM) instead of ks @ K^-1
+            V = blas.dtrmm(1.0, self._Lk, ks, side=1, lower=1, overwrite_b=1)
+            var = self._kss - np.einsum('ij,ij->i', V, V)
+        else:
+            var = self._kss - np.einsum('ij,ij->i', ks @ self._Kinv, ks)
+        np.maximum(var, 0.0, out=var)
+        return var
 
     def decode_with_grad(self, z):
         """
@@ -938,9 +953,10 @@ class GPLVM:
         """Return the predictive mean (M, D) in normalised units and var (M,)."""
         self._check_fitted()
         Z = self._latent_2d(Z)
-        ks = self._kstar(Z) + self.kernel_.bias
-        var = self._kss - np.einsum('ij,ij->i', ks @ self._Kinv, ks)
-        return ks @ self._alpha, np.maximum(var, 0.0)
+        ks = self._kstar(Z)
+        ks += self.kernel_.bias
+        mean = ks @ self._alpha
+        return mean, self._variance(ks)
 
     # ------------------------------------------------------------------ encoding
     def encoder(self, method='gp'):

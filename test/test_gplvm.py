@@ -342,3 +342,17 @@ def test_spd_inverse_blocked(N):
     # a singular matrix falls back to the jittered Cholesky
     Kinv, logdet, jit = spd_inverse(np.ones((N, N)))
     assert jit > 0 and np.all(np.isfinite(Kinv))
+
+
+def test_batched_variance_matches_dense_formula():
+    Y, Z = _synthetic(N=40, D=5)
+    m = GPLVM(2, init=Z).fit(Y, max_iter=10)
+    Zq = np.random.default_rng(5).normal(size=(50, 2))
+    _, var = m.decode(Zq)
+    p = m.kernel_
+    from latent_control.kernels import cross_kernel
+    ks = cross_kernel(Zq, m.latent_, p)
+    dense = p.variance + p.bias - np.einsum('ij,ij->i', ks @ np.linalg.inv(
+        kernel_matrix(m.latent_, p)), ks)
+    np.testing.assert_allclose(var, np.maximum(dense, 0), rtol=1e-6, atol=1e-9)
+    assert m._Lk is not None
