@@ -39,11 +39,10 @@ import warnings
 for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
     os.environ.setdefault(_var, '1')
 
-import numpy as np  # noqa: E402
-
 from latent_control.gplvm import GPLVM  # noqa: E402
 from latent_control.initialisations import initialise  # noqa: E402
 from latent_control.kernels import kernel_matrix, KernelParams  # noqa: E402
+import numpy as np  # noqa: E402
 
 try:  # noqa: E402
     with warnings.catch_warnings():
@@ -56,7 +55,7 @@ except ImportError:  # pragma: no cover - benchmark-only dependency
 
 GPY_LIK_VAR = 1e-6      # GPy Gaussian noise variance, fixed
 GPY_JITTER = 1e-8       # GPy's ExactGaussianInference adds this to the diagonal
-KERNEL0 = dict(variance=1.0, lengthscale=1.0, bias=0.135, white=0.01)
+KERNEL0 = {'variance': 1.0, 'lengthscale': 1.0, 'bias': 0.135, 'white': 0.01}
 
 
 def bimanual_data():
@@ -85,7 +84,7 @@ def ours(Z0, kernel=KERNEL0, **kw):
 
 
 def gpy_model(Yn, Z0, kernel=KERNEL0):
-    """GPy GPLVM with RBF + Bias + White and the Gaussian noise fixed at 1e-6."""
+    """Build the GPy GPLVM: RBF + Bias + White, Gaussian noise fixed at 1e-6."""
     Q = Z0.shape[1]
     k = (GPy.kern.RBF(Q, kernel['variance'], kernel['lengthscale'])
          + GPy.kern.Bias(Q, kernel['bias']) + GPy.kern.White(Q, kernel['white']))
@@ -96,12 +95,12 @@ def gpy_model(Yn, Z0, kernel=KERNEL0):
 
 
 def gpy_from_ours(model):
-    """GPy GPLVM holding our fitted latent points and hyperparameters."""
+    """Build a GPy GPLVM holding our fitted latent points and hyperparameters."""
     p = model.kernel_
     white = max(p.noise - GPY_LIK_VAR - GPY_JITTER, 1e-12)
-    return gpy_model(model._Yn, model.latent_, dict(variance=p.variance,
-                                                    lengthscale=p.lengthscale,
-                                                    bias=p.bias, white=white))
+    return gpy_model(model._Yn, model.latent_, {'variance': p.variance,
+                                                'lengthscale': p.lengthscale,
+                                                'bias': p.bias, 'white': white})
 
 
 def best_time(fn, number, repeat=5):
@@ -329,7 +328,8 @@ def print_table(r):
               f"({t['cpu_count']} CPUs)")
         for label in ('default', 'single'):
             x = t[label]
-            print(f"{label:<8} ours {fmt(x.get('ours_fit_s')):>8}  GPy {fmt(x.get('gpy_fit_s')):>8}")
+            print(f"{label:<8} ours {fmt(x.get('ours_fit_s')):>8}  "
+                  f"GPy {fmt(x.get('gpy_fit_s')):>8}")
 
 
 def main(argv=None):

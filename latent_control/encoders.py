@@ -40,12 +40,11 @@ GPLVM uses; every encoder has ``encode(Yn) -> (M, Q)`` and ``state() -> (header,
 arrays)``.
 """
 
+from latent_control.gplvm import cholesky_inverse, gp_neg_log_likelihood
+from latent_control.kernels import kernel_matrix, KernelParams, sq_dist
 import numpy as np
 from scipy.optimize import minimize
 from scipy.spatial import cKDTree
-
-from latent_control.gplvm import gp_neg_log_likelihood, cholesky_inverse
-from latent_control.kernels import KernelParams, kernel_matrix, sq_dist
 
 __all__ = ['GPEncoder', 'MLEncoder', 'LLEncoder', 'BackConstraintEncoder',
            'make_bootstrap_encoder', 'make_encoder', 'encoder_from_state']
@@ -464,7 +463,7 @@ class BackConstraintEncoder:
         return np.asarray(self.param.encode(Yn, self.theta), dtype=float)
 
     def state(self):
-        """The mapping is part of the model; nothing extra to store."""
+        """Return empty state: the mapping is part of the model."""
         return {'type': 'BackConstraintEncoder'}, {}
 
 

@@ -62,13 +62,12 @@ import copy
 import numbers
 import time
 
+from latent_control import model_file
+from latent_control.kernels import kernel_grads, KernelParams, se
 import numpy as np
 import scipy.linalg.blas as blas
 import scipy.linalg.lapack as lapack
 from scipy.optimize import minimize
-
-from latent_control import model_file
-from latent_control.kernels import KernelParams, kernel_grads, kernel_matrix, se
 
 __all__ = ['GPLVM', 'gp_neg_log_likelihood', 'cholesky_inverse', 'spd_inverse',
            'effective_outputs', 'make_model', 'load_model',
@@ -1059,7 +1058,6 @@ class GPLVM:
     def _from_state(cls, header, arrays):
         s = dict(header['settings'])
         init = s.pop('init')
-        seed = s.get('seed')
         if s.get('inv_lengthscale_prior') is not None:
             s['inv_lengthscale_prior'] = tuple(s['inv_lengthscale_prior'])
         s['best_inits'] = tuple(s['best_inits'])

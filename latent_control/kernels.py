@@ -316,7 +316,7 @@ def cross_kernel_grads(A, B, params, G, Kse=None):
 
 def se_grad_input(z, B, params, kse=None):
     """
-    Derivative of the vector ``k(z, B)`` (M,) w.r.t. a single input point z.
+    Differentiate the vector ``k(z, B)`` (M,) w.r.t. a single input point z.
 
     Parameters
     ----------

@@ -1,11 +1,10 @@
 """Tests of the out-of-sample encoders (thesis 5.3.1)."""
 
-import numpy as np
-import pytest
-
 from latent_control.encoders import GPEncoder, LLEncoder, MLEncoder
 from latent_control.gplvm import GPLVM
 from latent_control.kernels import kernel_matrix, KernelParams
+import numpy as np
+import pytest
 
 
 @pytest.fixture(scope='module')

@@ -1,12 +1,11 @@
 """Tests of the GPLVM: objective and gradients, priors, fitting, decoding, checks, I/O."""
 
-import numpy as np
-import pytest
-
 from latent_control.gplvm import (
-    cholesky_inverse, effective_outputs, GPLVM, gp_neg_log_likelihood, load_model)
+    cholesky_inverse, effective_outputs, gp_neg_log_likelihood, GPLVM, load_model)
 from latent_control.kernels import kernel_matrix, KernelParams
 from latent_control.model_file import ModelFileError
+import numpy as np
+import pytest
 
 
 def _synthetic(N=30, D=6, Q=2, ell=1.0, seed=0):

@@ -1,11 +1,10 @@
 """Tests of the SE + bias + white kernel and its analytic gradients."""
 
-import numpy as np
-import pytest
-
 from latent_control.kernels import (
     cross_kernel, cross_kernel_grads, kernel_grads, kernel_matrix, KernelParams, se,
     se_grad_input, sq_dist)
+import numpy as np
+import pytest
 
 
 def _loop_kernel(A, B, p, white):

@@ -4,11 +4,10 @@ import json
 import os
 import zipfile
 
-import numpy as np
-import pytest
-
 from latent_control.model_file import (
     FORMAT, load_arrays, ModelFileError, read_kind, save_arrays)
+import numpy as np
+import pytest
 
 
 @pytest.fixture
