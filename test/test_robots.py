@@ -3,6 +3,7 @@
 from latent_control.robots import clamp, make_robot
 from latent_control.robots.bimanual_arms import planar_fk, planar_ik
 from latent_control.robots.lwr import _ry, _rz
+from latent_control.robots.tracking import settle_time, TrackingPlant
 import numpy as np
 import pytest
 
@@ -229,3 +230,88 @@ def test_hands_plant():
     # eq. 5.13 with B = I, clipped to the box.
     assert np.allclose(robot.step(y, np.array([1.0, -2.0, 0, 0]), 0.1), [1.1, 0.8, 1.1, 1.0])
     assert np.allclose(robot.step(y, np.array([10.0, 0, 0, 0]), 0.1), [1.5, 1, 1.1, 1])
+
+
+@pytest.mark.parametrize('name', ['bimanual_hands', 'bimanual_arms', 'lwr'])
+def test_home_inside_limits(name):
+    robot = make_robot(name)
+    assert np.all((robot.home >= robot.lower) & (robot.home <= robot.upper))
+
+
+# ------------------------------------------------------------- tracking (sim_driver maths)
+def _step_response(response, tau=0.1, dt=0.01, t_end=1.0):
+    plant = TrackingPlant([-5.0], [5.0], [0.0], time_constant=tau, response=response)
+    plant.set_target([1.0])
+    t = np.arange(1, int(round(t_end / dt)) + 1) * dt
+    return t, np.array([plant.step(dt)[0] for _ in t])
+
+
+def test_first_order_step_response_closed_form():
+    t, q = _step_response('first_order')
+    assert np.allclose(q, 1.0 - np.exp(-t / 0.1), atol=1e-12)
+
+
+def test_second_order_step_response_closed_form():
+    t, q = _step_response('second_order')
+    w = 10.0
+    assert np.allclose(q, 1.0 - (1.0 + w * t) * np.exp(-w * t), atol=1e-12)
+    assert np.all(q <= 1.0 + 1e-12)  # critically damped: no overshoot
+
+
+@pytest.mark.parametrize('response', ['first_order', 'second_order'])
+def test_step_is_independent_of_rate(response):
+    # Exact discretisation: 10 steps of 1 ms equal one step of 10 ms.
+    a = TrackingPlant([-5.0] * 2, [5.0] * 2, [0.0, 1.0], time_constant=0.2, response=response)
+    b = TrackingPlant([-5.0] * 2, [5.0] * 2, [0.0, 1.0], time_constant=0.2, response=response)
+    for p in (a, b):
+        p.set_target([1.0, -1.0])
+    for _ in range(10):
+        a.step(0.001)
+    b.step(0.01)
+    assert np.allclose(a.position, b.position, atol=1e-12)
+    assert np.allclose(a.velocity, b.velocity, atol=1e-9)
+
+
+@pytest.mark.parametrize('response', ['first_order', 'second_order'])
+def test_settle_time_matches_simulation(response):
+    tau = 0.1
+    t_settle = settle_time(tau, response, 0.99)
+    t, q = _step_response(response, tau=tau, dt=0.0005, t_end=1.0)
+    first = t[np.argmax(q >= 0.99)]
+    assert first == pytest.approx(t_settle, abs=0.001)
+    assert settle_time(tau, 'first_order', 0.99) == pytest.approx(0.4605, abs=1e-3)
+    assert settle_time(tau, 'second_order', 0.99) == pytest.approx(0.6638, abs=1e-3)
+
+
+def test_partial_targets_clamping_hold_reset():
+    plant = TrackingPlant([-1.0, -1.0, -1.0], [1.0, 1.0, 1.0], [0.0, 0.5, 0.0],
+                          time_constant=0.05)
+    clamped = plant.set_target([np.nan, 3.0, -0.5])
+    assert clamped.tolist() == [False, True, False]
+    assert np.allclose(plant.target, [0.0, 1.0, -0.5])
+    for _ in range(100):
+        plant.step(0.01)
+    assert np.allclose(plant.position, [0.0, 1.0, -0.5], atol=1e-6)
+    plant.set_target([0.9, np.nan, np.nan])
+    plant.step(0.01)
+    plant.hold()
+    held = plant.position.copy()
+    for _ in range(50):
+        plant.step(0.01)
+    assert np.allclose(plant.position, held)
+    plant.reset()
+    assert np.allclose(plant.position, [0.0, 0.5, 0.0]) and np.allclose(plant.velocity, 0)
+    with pytest.raises(ValueError, match='target must have shape'):
+        plant.set_target([0.0])
+    with pytest.raises(ValueError, match='time_constant'):
+        TrackingPlant([0.0], [1.0], [0.0], time_constant=0.0)
+    with pytest.raises(ValueError, match='response'):
+        TrackingPlant([0.0], [1.0], [0.0], response='third_order')
+
+
+def test_measure_noise():
+    plant = TrackingPlant([-1.0] * 3, [1.0] * 3, [0.0] * 3)
+    rng = np.random.default_rng(0)
+    samples = np.array([plant.measure(rng, 0.01) for _ in range(2000)])
+    assert np.allclose(samples.std(axis=0), 0.01, rtol=0.1)
+    assert np.array_equal(plant.measure(), np.zeros(3))

@@ -95,6 +95,8 @@ class BimanualArms:
         -pi and pi.
     n_effectors : int
         2 (left hand, right hand).
+    home : numpy.ndarray, shape (4,)
+        Default start posture (left hand at (1, 1) m, constraint kept).
 
     """
 
@@ -105,6 +107,8 @@ class BimanualArms:
         self.joint_names = list(JOINT_NAMES)
         self.lower = np.full(4, -np.pi)
         self.upper = np.full(4, np.pi)
+        # Left hand at (1, 1) m, right hand at (1.1, 1) m.
+        self.home = self.ik(np.array([1.0, 1.0]))
         self.lengths = (UPPER_ARM, LOWER_ARM)
 
     def end_effectors(self, q):

@@ -35,6 +35,8 @@ class BimanualHands:
         The state-space box, m.
     n_effectors : int
         2 (left hand, right hand).
+    home : numpy.ndarray, shape (4,)
+        Default start state, the thesis's start mean (1, 1, 1.1, 1).
 
     """
 
@@ -45,6 +47,7 @@ class BimanualHands:
         self.joint_names = list(JOINT_NAMES)
         self.lower = np.full(4, BOX_LOWER)
         self.upper = np.full(4, BOX_UPPER)
+        self.home = np.array([1.0, 1.0, 1.1, 1.0])
 
     @staticmethod
     def _check_q(q):

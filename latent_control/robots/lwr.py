@@ -116,6 +116,8 @@ class LWR:
         Joint limits, rad.
     n_effectors : int
         1 (the flange).
+    home : numpy.ndarray, shape (7,)
+        A default start posture inside the limits.
 
     """
 
@@ -126,6 +128,8 @@ class LWR:
         self.joint_names = list(JOINT_NAMES)
         self.upper = np.deg2rad(LIMITS_DEG)
         self.lower = -self.upper
+        # Near the middle of the position set (flange at about (0.48, 0.03, 0.61) m).
+        self.home = np.array([-1.0, 0.89, 1.67, 1.77, -0.65, -1.15, -0.48])
         self.shoulder = np.array([0.0, 0.0, D_BS])
         self.lengths = {'base_shoulder': D_BS, 'upper_arm': D_SE,
                         'forearm': D_EW, 'wrist_flange': D_WF}
