@@ -11,8 +11,14 @@ step); an agent that has finished its episodes idles until the last one is done.
 Choices the thesis leaves open
 ------------------------------
 - Initial weights "initialised randomly in every trial": uniform in
-  ``[0, init_scale)`` with ``init_scale = 0.1`` (small against the returns, which
-  reach ``1 / (1 - gamma)`` near the target).
+  ``init_scale * [1, 1.1)`` with ``init_scale = 1 / (1 - gamma)``, the largest
+  return of rewards <= 1: random, and optimistic everywhere. With small initial
+  weights every visited state soon looks better than the unvisited ones (all
+  rewards are positive) and measured runs stalled where they first collected
+  reward, short of the target (the same happened with weights uniform in
+  ``[0, 1 / (1 - gamma))``: the hovering plateau's value ``r / (1 - gamma)`` beat
+  the unvisited target's mean initial value); optimism everywhere makes the soft-max
+  explore what it has not seen until the values there are learnt.
 - Reward curve: the mean over trials of the accumulated episode reward (penalty
   included), averaged in blocks of ``block`` episodes (default ``episodes // 50``,
   at least 1); the per-trial block means give the ``+-`` s.d. band.
@@ -247,7 +253,8 @@ def train_td0(latent_model, task, *, episodes=None, steps=None, trials=1, seed=0
         Seed of the random generator.
     **settings
         ``alpha, gamma, beta, dt`` (override the task's), ``grid_n``, ``width``,
-        ``init_scale`` (0.1), ``block``, ``eval_starts`` (100), ``eval_steps``,
+        ``init_scale`` (``1 / (1 - gamma)``; weights uniform in ``init_scale [1, 1.1)``),
+        ``block``, ``eval_starts`` (100), ``eval_steps``,
         ``eval_seed``, ``snapshots`` (number of trial-0 trajectories kept, 0),
         ``tracking``, ``tau``, ``noise_std``, ``encode_method``, ``margin``,
         ``learner`` (a name stored in the value functions' meta).
@@ -268,7 +275,7 @@ def train_td0(latent_model, task, *, episodes=None, steps=None, trials=1, seed=0
     gamma = float(s.pop('gamma', task.gamma))
     beta = float(s.pop('beta', task.beta))
     dt = float(s.pop('dt', task.dt))
-    init_scale = float(s.pop('init_scale', 0.1))
+    init_scale = float(s.pop('init_scale', 1.0 / (1.0 - gamma)))
     block = int(s.pop('block', max(1, episodes // 50)))
     eval_starts = int(s.pop('eval_starts', 100))
     eval_steps = int(s.pop('eval_steps', steps))
@@ -283,7 +290,7 @@ def train_td0(latent_model, task, *, episodes=None, steps=None, trials=1, seed=0
     task = task.with_settings(dt=dt)
     env, grid, actions = make_learner(task, latent_model, **grid_kw, **env_kw)
     rng = np.random.default_rng(seed)
-    W = init_scale * rng.random((trials, grid.size))
+    W = init_scale * (1.0 + 0.1 * rng.random((trials, grid.size)))
 
     t0 = time.perf_counter()
     vals = _Values(grid, actions, dt)
@@ -392,7 +399,10 @@ def evaluate_greedy(W, grid, env, actions, task, *, n_starts=100, steps=None, se
         of the (left) end-effector, successful episodes), ``max_constraint_error``
         (m, over successful paths), ``violation_fraction`` (fraction of steps of
         all episodes with constraint error above the task's tolerance),
-        ``reasons`` (count of every end), ``n_starts``, plus ``paths_x`` and
+        ``reasons`` (count of every end), ``n_starts``, ``success_by_radius``
+        (success rates had the radius been 1, 2, 3, 5 times ``success_radius``:
+        the closest approach before termination), ``median_min_distance`` (m),
+        plus ``paths_x`` and
         ``paths_z`` (lists of arrays) for figures.
 
     """
@@ -417,6 +427,7 @@ def evaluate_greedy(W, grid, env, actions, task, *, n_starts=100, steps=None, se
     running = alive & ~success
     end_reason = np.where(alive, 0, reason0)
     eff0 = task.effectors(y_start)[:, 0, :]
+    min_dist = np.where(alive, task.distance(x), np.inf)
     length = np.zeros(B)
     max_cerr = cerr.copy()
     viol_steps = (cerr > (task.constraint_tol or np.inf)).astype(float)
@@ -448,7 +459,9 @@ def evaluate_greedy(W, grid, env, actions, task, *, n_starts=100, steps=None, se
                 break
         term = reason > 0
         end_reason[k[term]] = reason[term]
-        reach = ~term & (task.distance(x) < task.success_radius)
+        dist = task.distance(x)
+        min_dist[k[~term]] = np.minimum(min_dist[k[~term]], dist[~term])
+        reach = ~term & (dist < task.success_radius)
         success[k[reach]] = True
         running[k[term | reach]] = False
     end_reason[running] = -1            # ran out of steps
@@ -464,6 +477,10 @@ def evaluate_greedy(W, grid, env, actions, task, *, n_starts=100, steps=None, se
         'max_constraint_error': float(max_cerr[success].max()) if success.any() else None,
         'violation_fraction': float(viol_steps.sum() / n_steps.sum()),
         'reasons': reasons, 'n_starts': int(n), 'trials': int(trials),
+        'success_radius': float(task.success_radius),
+        'success_by_radius': {f'{m:g}': float(np.mean(min_dist < m * task.success_radius))
+                              for m in (1, 2, 3, 5)},
+        'median_min_distance': float(np.median(min_dist)),
         'paths_x': [np.array(p) for p in paths_x],
         'paths_z': [np.array(p) for p in paths_z],
     }
