@@ -34,7 +34,10 @@ policy:
     mode: td0
     task: bimanual_arms
     value_path: bimanual_arms_value.npz
-    rate: 20.0
+    # one TD(0) step (dt = 0.05 s of the task) per tick; 100 Hz runs the thesis's
+    # 1000-step episodes in 10 s
+    rate: 100.0
+    timeout: 12.0
     max_variance: 0.5
     episodes: 400
     steps: 400
@@ -49,3 +52,4 @@ demo:
     quick_starts: 2
     quick_episodes: 40
     quick_steps: 100
+    quick_timeout: 6.0

@@ -21,7 +21,9 @@ model:
     dataset_path: lwr_dataset.npz
     model_path: lwr_model.npz
     latent_dim: 2
-    init: random
+    # parallel lines, one per sequence (thesis L318): with the template prior the
+    # sequences become ordered translated copies, so in-between goals decode well
+    init: lines
     template_prior: true
     sequence_length: 20
     max_iter: 300

@@ -475,7 +475,8 @@ def scenario_bimanual_arms(sc):
     policy_overrides = {}
     if quick:
         policy_overrides = {'episodes': int(sc.setting('episodes', 40)),
-                            'steps': int(sc.setting('steps', 100)), 'trials': 2}
+                            'steps': int(sc.setting('steps', 100)), 'trials': 2,
+                            'timeout': float(sc.setting('timeout', 6.0))}
     sc.start_graph(policy_overrides)
     demos = make_demonstrations('bimanual_arms', seed=0)
     names = demos.joint_names
@@ -515,7 +516,7 @@ def scenario_bimanual_arms(sc):
         ok, message = sc.client.call_trigger('/policy/start')
         if not ok:
             raise StageFailed(f'policy/start failed: {message}')
-        run = sc.wait_run(previous, timeout=task.steps * task.dt + 30)
+        run = sc.wait_run(previous, timeout=60)
         previous = run
         states = sc.client.stop_recording('/joint_states')
         latent = sc.client.stop_recording('/latent_state')
