@@ -37,8 +37,9 @@ def test_table31_quick_mds_beats_pca_and_improves_with_D(table31_quick):
 
 
 def test_table31_quick_better_optima(table31_quick):
-    summary = table31_quick['better_optima']['summary']
-    assert set(summary) == {'pca', 'mds', 'isomap', 'true'}
+    summary = table31_quick['better_optima']['summary']['joint']
+    assert set(summary) == {'pca', 'mds', 'isomap', 'true', 'best'}
+    assert set(table31_quick['better_optima']['summary']) == {'joint', 'two-stage'}
     # before fitting, MDS and Isomap are much closer to the truth than PCA
     assert summary['mds']['max_procrustes_before'] < summary['pca']['max_procrustes_before']
     assert summary['isomap']['max_procrustes_before'] < \
@@ -46,6 +47,9 @@ def test_table31_quick_better_optima(table31_quick):
     # and after a short fit MDS keeps a higher likelihood than PCA
     assert summary['mds']['loglik_mean'] > summary['pca']['loglik_mean']
     assert summary['true']['min_ratio_to_true'] == 1.0
+    # 'best' keeps the highest likelihood of the non-true starts
+    assert summary['best']['loglik_mean'] >= \
+        max(summary[m]['loglik_mean'] for m in ('pca', 'mds', 'isomap')) - 1e-6
 
 
 def test_synthetic_data_has_gplvm_covariance():

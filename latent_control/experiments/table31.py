@@ -15,7 +15,9 @@ GPLVM is fitted from the PCA, GPLVM-MDS and Isomap initialisations and from the
 true latent points (SE + bias + white kernel started at l = 1, variance 1,
 bias 0.135, noise 0.01, all optimised; latent N(0, I) prior; no normalisation),
 and the data log-likelihood (eq. 3.8, no priors) and Procrustes error are
-reported before and after fitting.
+reported before and after fitting, for the plain joint fit and for a two-stage
+fit (latent points first with the hyperparameters fixed, as thesis 3.4.2), and
+for ``best`` (per data set the initialisation with the highest likelihood).
 
 Subcommand: ``latent-control-experiment table31 [--quick] [--all] [--seed S]
 [--json PATH] [--figures DIR]``.
@@ -133,72 +135,122 @@ def reconstruction_errors(*, lengthscales=DEFAULT_LENGTHSCALES, dims=DEFAULT_DIM
             'repetitions': int(repetitions), 'n_starts': int(n_starts), **table}
 
 
+def _fit(Y, init, seed, max_iter, protocol, warmup):
+    """Fit a GPLVM (no normalisation) from an (N, Q) start with one of the protocols."""
+    from latent_control.gplvm import GPLVM
+    if protocol == 'two-stage' and max_iter > warmup:
+        first = GPLVM(2, init=init, seed=seed, normalise=False, fixed=True)
+        first.fit(Y, max_iter=warmup)
+        init, max_iter = first.latent_, max_iter - warmup
+    return GPLVM(2, init=init, seed=seed, normalise=False).fit(Y, max_iter=max_iter)
+
+
 def better_optima(*, seeds=(0, 1, 2), max_iter=2000, n_points=100, n_dims=65,
-                  lengthscale=1.41, inits=('pca', 'mds', 'isomap', 'true')):
+                  lengthscale=1.41, inits=('pca', 'mds', 'isomap', 'true'),
+                  protocols=('joint', 'two-stage'), warmup=300, ratio_tol=0.02,
+                  procrustes_tol=0.02):
     """
     Fit the GPLVM from several initialisations on synthetic data (issue 3).
+
+    Protocols: ``'joint'`` optimises latent points and hyperparameters together
+    for ``max_iter`` iterations from the start (the GPLVM's ``fit``);
+    ``'two-stage'`` first optimises the latent points alone for ``warmup``
+    iterations with the hyperparameters fixed at their initial values (as thesis
+    3.4.2 did), then everything for the rest of the budget. ``'best'`` in the
+    summary is, per data set, the fit with the highest likelihood among the
+    non-true initialisations (what ``GPLVM(init='best')`` does).
 
     Parameters
     ----------
     seeds : sequence of int
         One data set (and one draw of Z) per seed.
     max_iter : int
-        L-BFGS-B iterations per fit.
+        L-BFGS-B iterations per fit (both stages together).
     n_points, n_dims : int
         N and D of the data.
     lengthscale : float
         True SE lengthscale.
     inits : sequence of str
         Initialisations; ``'true'`` starts at the true latent points.
+    protocols : sequence of str
+        Among ``'joint'``, ``'two-stage'``.
+    warmup : int
+        Fixed-hyperparameter iterations of the two-stage protocol.
+    ratio_tol, procrustes_tol : float
+        A fit *reaches the optimum* when its log-likelihood is within
+        ``ratio_tol`` (relative) of the true start's and its Procrustes error is
+        below ``procrustes_tol`` (the issue's 2 % and 0.02).
 
     Returns
     -------
     dict
-        ``runs``: per seed and init, the data log-likelihood (eq. 3.8, no priors)
-        and Procrustes error before and after fitting, the ratio of the final
-        log-likelihood to the true start's, fitted lengthscale, seconds;
-        ``summary``: per init the worst ratio and Procrustes error over seeds.
+        ``runs``: per seed, protocol and init, the data log-likelihood (eq. 3.8,
+        no priors) and Procrustes error before and after fitting, the ratio of
+        the final log-likelihood to the true start's (same protocol), fitted
+        lengthscale, seconds; ``summary[protocol][init]``: worst ratio, worst
+        Procrustes error, number of data sets on which the optimum was reached.
 
     """
     from latent_control.gplvm import GPLVM
+    for protocol in protocols:
+        if protocol not in ('joint', 'two-stage'):
+            raise ValueError(f"protocols must be among 'joint', 'two-stage', got {protocol!r}")
     runs = []
     for seed in seeds:
         rng = np.random.default_rng([seed, 65])
         Z = rng.standard_normal((n_points, 2))
         Y = synthetic_gplvm_data(Z, n_dims, lengthscale, rng)
-        results = {}
+        starts = {}
         for name in inits:
-            init = Z if name == 'true' else name
             start = time.perf_counter()
-            before = GPLVM(2, init=init, seed=seed, normalise=False).fit(Y, max_iter=0)
-            model = GPLVM(2, init=init, seed=seed, normalise=False).fit(Y, max_iter=max_iter)
-            results[name] = {
-                'seed': int(seed), 'init': name,
-                'loglik_before': before.log_likelihood(include_priors=False),
-                'procrustes_before': procrustes_error(Z, before.latent_),
-                'loglik': model.log_likelihood(include_priors=False),
-                'procrustes': procrustes_error(Z, model.latent_),
-                'lengthscale': float(model.kernel_.lengthscale),
-                'iterations': int(model.n_iter_),
-                'seconds': round(time.perf_counter() - start, 3),
-            }
-        if 'true' in results:
-            ref = results['true']['loglik']
+            before = GPLVM(2, init=Z if name == 'true' else name, seed=seed,
+                           normalise=False).fit(Y, max_iter=0)
+            starts[name] = (before, time.perf_counter() - start)
+        for protocol in protocols:
+            results = {}
+            for name in inits:
+                before, init_seconds = starts[name]
+                start = time.perf_counter()
+                model = _fit(Y, before.latent_, seed, max_iter, protocol, warmup)
+                results[name] = {
+                    'seed': int(seed), 'protocol': protocol, 'init': name,
+                    'loglik_before': before.log_likelihood(include_priors=False),
+                    'procrustes_before': procrustes_error(Z, before.latent_),
+                    'loglik': model.log_likelihood(include_priors=False),
+                    'procrustes': procrustes_error(Z, model.latent_),
+                    'lengthscale': float(model.kernel_.lengthscale),
+                    'iterations': int(model.n_iter_),
+                    'init_seconds': round(init_seconds, 3),
+                    'seconds': round(time.perf_counter() - start, 3),
+                }
+            candidates = [n for n in results if n != 'true']
+            if candidates:
+                best = max(candidates, key=lambda n: results[n]['loglik'])
+                results['best'] = dict(results[best], init='best', chosen=best)
+            ref = results['true']['loglik'] if 'true' in results else None
             for res in results.values():
-                res['ratio_to_true'] = res['loglik'] / ref
-        runs.extend(results.values())
+                res['ratio_to_true'] = res['loglik'] / ref if ref else None
+                res['reached'] = bool(ref and res['loglik'] >= (1.0 - ratio_tol) * ref
+                                      and res['procrustes'] < procrustes_tol)
+            runs.extend(results.values())
     summary = {}
-    for name in inits:
-        mine = [r for r in runs if r['init'] == name]
-        summary[name] = {
-            'loglik_mean': float(np.mean([r['loglik'] for r in mine])),
-            'min_ratio_to_true': (float(min(r['ratio_to_true'] for r in mine))
-                                  if 'ratio_to_true' in mine[0] else None),
-            'max_procrustes': float(max(r['procrustes'] for r in mine)),
-            'max_procrustes_before': float(max(r['procrustes_before'] for r in mine)),
-        }
+    for protocol in protocols:
+        summary[protocol] = {}
+        for name in list(inits) + (['best'] if any(n != 'true' for n in inits) else []):
+            mine = [r for r in runs if r['init'] == name and r['protocol'] == protocol]
+            ratios = [r['ratio_to_true'] for r in mine if r['ratio_to_true'] is not None]
+            summary[protocol][name] = {
+                'loglik_mean': float(np.mean([r['loglik'] for r in mine])),
+                'min_ratio_to_true': float(min(ratios)) if ratios else None,
+                'max_procrustes': float(max(r['procrustes'] for r in mine)),
+                'median_procrustes': float(np.median([r['procrustes'] for r in mine])),
+                'max_procrustes_before': float(max(r['procrustes_before'] for r in mine)),
+                'reached': int(sum(r['reached'] for r in mine)), 'data_sets': len(mine),
+            }
     return {'runs': runs, 'summary': summary, 'max_iter': int(max_iter),
-            'N': int(n_points), 'D': int(n_dims), 'lengthscale': lengthscale}
+            'warmup': int(warmup), 'N': int(n_points), 'D': int(n_dims),
+            'lengthscale': lengthscale, 'ratio_tol': ratio_tol,
+            'procrustes_tol': procrustes_tol}
 
 
 def _figures(result, directory):
@@ -225,15 +277,20 @@ def _figures(result, directory):
     paths = [save_figure(fig, directory, 'fig3_9_procrustes')]
     optima = result.get('better_optima')
     if optima:
-        names = list(optima['summary'])
-        fig, ax = plt.subplots(figsize=(5, 3.5))
-        for k, name in enumerate(names):
-            vals = [r['loglik'] for r in optima['runs'] if r['init'] == name]
-            ax.plot(np.full(len(vals), k), vals, 'o')
+        protocols = list(optima['summary'])
+        names = list(optima['summary'][protocols[0]])
+        fig, ax = plt.subplots(figsize=(6, 3.5))
+        for p, protocol in enumerate(protocols):
+            for k, name in enumerate(names):
+                vals = [r['ratio_to_true'] for r in optima['runs']
+                        if r['init'] == name and r['protocol'] == protocol]
+                ax.plot(np.full(len(vals), k + 0.15 * (2 * p - 1)), vals, 'o',
+                        color=f'C{p}', label=protocol if k == 0 else None)
         ax.set_xticks(range(len(names)))
         ax.set_xticklabels(names)
-        ax.set_ylabel('log-likelihood after fit (eq. 3.8)')
+        ax.set_ylabel('log-likelihood / true start')
         ax.set_title(f"N={optima['N']}, D={optima['D']}, l={optima['lengthscale']}")
+        ax.legend(fontsize=8)
         paths.append(save_figure(fig, directory, 'better_optima'))
     return paths
 
@@ -243,14 +300,15 @@ def run(args):
     seed = int(getattr(args, 'seed', 0) or 0)
     if getattr(args, 'quick', False):
         grid = {'lengthscales': (1.41,), 'dims': (3, 65), 'repetitions': 2, 'n_starts': 5}
-        optima = {'seeds': (seed,), 'max_iter': 150}
+        optima = {'seeds': (seed,), 'max_iter': 150, 'warmup': 50}
     else:
         if getattr(args, 'all', False):
             grid = {'lengthscales': tuple(THESIS_TABLE31), 'dims': THESIS_DIMS}
         else:
             grid = {'lengthscales': DEFAULT_LENGTHSCALES, 'dims': DEFAULT_DIMS}
         grid.update(repetitions=12, n_starts=int(getattr(args, 'starts', None) or 20))
-        optima = {'seeds': tuple(seed + s for s in range(3)),
+        n_sets = int(getattr(args, 'data_sets', None) or 6)
+        optima = {'seeds': tuple(seed + s for s in range(n_sets)),
                   'max_iter': int(getattr(args, 'max_iter', None) or 2000)}
     start = time.perf_counter()
     table = reconstruction_errors(seed=seed, **grid)
@@ -278,6 +336,8 @@ def add_commands(subparsers):
     p.add_argument('--starts', type=int, default=None, help='Stress starts R (default 20)')
     p.add_argument('--max-iter', dest='max_iter', type=int, default=None,
                    help='GPLVM iterations of the better-optima fits (default 2000)')
+    p.add_argument('--data-sets', dest='data_sets', type=int, default=None,
+                   help='synthetic data sets of the better-optima fits (default 6)')
     p.add_argument('--no-optima', dest='no_optima', action='store_true',
                    help='skip the GPLVM fits')
     p.add_argument('--json', default=None, help='also write the result to this file')
