@@ -214,7 +214,8 @@ def lines(Y, latent_dim, *, sequences=None, length_to_spacing=10.0, std=1.0):
         across[rows] = n * spacing
     Z = np.zeros((n_points, latent_dim))
     if latent_dim == 1:
-        Z[:, 0] = along + across * length_to_spacing + across
+        index = across / spacing                       # sequence number
+        Z[:, 0] = along + index * (length + spacing)    # end to end, one gap apart
     else:
         diag = np.ones(latent_dim) / np.sqrt(latent_dim)
         perp = np.zeros(latent_dim)

@@ -109,6 +109,8 @@ def test_lines_one_dimension_and_no_sequences():
     Y = np.zeros((12, 3))
     Z = ini.lines(Y, 1, sequences=np.repeat([0, 1], 6))
     assert np.all(np.diff(Z[:, 0]) > 0)
+    length = Z[5, 0] - Z[0, 0]
+    assert (Z[6, 0] - Z[5, 0]) / length == pytest.approx(0.1)
     Z1 = ini.initialise('lines', Y, 2)
     assert np.all(np.diff(Z1[:, 0]) > 0)
 
