@@ -389,6 +389,33 @@ class Scenario:
         if code != 0:
             raise StageFailed(f'the demonstrator exited with code {code}')
 
+    def teach_with_demonstrator(self, overrides, timeout=300):
+        """
+        Teach with the ROBOTS demonstrator executable, if installed.
+
+        Returns False (and says why in the log and the summary) when it is missing or
+        fails; the recorder's data set is then cleared for the built-in teacher.
+        """
+        if not self.demonstrator_available():
+            self.row('teach', reached=None, note='demonstrator not installed: built-in teacher')
+            return False
+        log(f'{self.name}: teaching with the demonstrator executable {overrides}')
+        try:
+            self.run_demonstrator(overrides, timeout)
+        except StageFailed as exc:
+            log(f'{self.name}: the demonstrator failed ({exc}); built-in teacher instead')
+            self.row('teach', reached=None, note=f'demonstrator FAILED ({exc}): built-in '
+                     'teacher used')
+            self.client.call_trigger('/recorder/clear')
+            return False
+        status = self.client.status('recorder') or {}
+        if not status.get('postures'):
+            log(f'{self.name}: the demonstrator recorded nothing; built-in teacher instead')
+            self.row('teach', reached=None, note='demonstrator recorded nothing: built-in '
+                     'teacher used')
+            return False
+        return True
+
     def teach_keyframes(self, Y, names):
         """Drive to each posture and call recorder/capture (built-in teacher)."""
         missed = 0
@@ -482,10 +509,8 @@ def scenario_bimanual_arms(sc):
     names = demos.joint_names
     Y = demos.Y[:n_keys]
     t0 = time.monotonic()
-    if sc.demonstrator_available():
-        log('bimanual_arms: teaching with the demonstrator executable')
-        sc.run_demonstrator({'task': 'bimanual_arms', 'n': n_keys}, timeout=300)
-    else:
+    if not sc.teach_with_demonstrator({'task': 'bimanual_arms', 'n': n_keys,
+                                       'mode': 'keyframes'}):
         log(f'bimanual_arms: teaching {len(Y)} keyframes with the built-in teacher '
             '(drive sim_driver, call recorder/capture)')
         sc.teach_keyframes(Y, names)
@@ -554,10 +579,8 @@ def scenario_lwr(sc):
     demos = make_demonstrations('lwr_position', n=n_seq)
     names = demos.joint_names
     t0 = time.monotonic()
-    if sc.demonstrator_available():
-        log('lwr: teaching with the demonstrator executable')
-        sc.run_demonstrator({'task': 'lwr_position', 'n': n_seq}, timeout=300)
-    else:
+    if not sc.teach_with_demonstrator({'task': 'lwr_position', 'n': n_seq,
+                                       'mode': 'sequences'}):
         log(f'lwr: teaching {n_seq} upward sequences with the built-in teacher '
             '(recorder/start, stream to sim_driver, recorder/stop)')
         sc.teach_sequences(demos.Y, demos.sequences, names)

@@ -304,6 +304,8 @@ class PolicyNode(Node):
         self._load_model()
         if p['mode'] == 'td0':
             self._load_value_function()
+        else:
+            import latent_control.dmp  # noqa: F401 - import now, not in the first ~/start
         self._report()
 
     # ------------------------------------------------------------- files
@@ -549,6 +551,7 @@ class PolicyNode(Node):
         except (ValueError, RuntimeError) as exc:
             response.message = str(exc)
             return response
+        run['t0'] = time.monotonic()  # after the set-up: ticks start now
         self.run = run
         response.success = True
         response.message = json.dumps({'mode': p['mode'], 'start': z0.tolist(),
