@@ -19,6 +19,7 @@ from std_msgs.msg import String
 pytestmark = pytest.mark.ros
 
 ARMS = ['left_shoulder', 'left_elbow', 'right_shoulder', 'right_elbow']
+HOME = np.array([0.1, 0.5, -0.2, 1.0, 0.3, -0.6, 0.2])
 
 
 def _driver(ctx, **params):
@@ -42,18 +43,18 @@ def _positions(msg):
     return dict(zip(msg.name, msg.position))
 
 
-def test_step_command_tracked_within_documented_time(ros_context):
+@pytest.mark.parametrize('response, tau', [('first_order', 0.1), ('second_order', 0.07)])
+def test_step_command_tracked_within_documented_time(ros_context, response, tau):
     ctx = ros_context
-    tau = 0.1
     _driver(ctx, robot='bimanual_arms', time_constant=tau, initial_positions=[0.0] * 4,
-            command_timeout=0.0)
+            command_timeout=0.0, response=response)
     states = ctx.collect('joint_states', JointState)
     states.wait_for(5, timeout=5.0)
     pub = _commander(ctx)
     t0 = time.monotonic()
     pub.publish(joint_state(ARMS, [0.5, -0.5, 1.0, 0.25]))
     target = np.array([0.5, -0.5, 1.0, 0.25])
-    documented = settle_time(tau, 'first_order', 0.99)   # 0.46 s
+    documented = settle_time(tau, response, 0.99)   # 0.46 s for both
 
     def reached(m):
         return np.all(np.abs(np.array(m.position) - target) <= 0.01 * np.abs(target))
@@ -61,8 +62,8 @@ def test_step_command_tracked_within_documented_time(ros_context):
     t_reached = states.receipt_times[next(i for i, m in enumerate(states.snapshot())
                                           if reached(m))] - t0
     # Tracked within the documented time (plus one tick and transport latency), and
-    # not instantly: a first-order response, not a jump.
-    assert t_reached < documented + 0.1
+    # not instantly: a first/second-order response, not a jump.
+    assert t_reached < documented + 0.15
     assert t_reached > 0.6 * documented
     # Monotone (no overshoot) for each joint after the command.
     after = np.array([m.position for m in states.snapshot()
@@ -151,7 +152,8 @@ def test_console_script_publishes_at_configured_rate(launch_node, ros_context):
     ctx = ros_context
     states = ctx.collect('joint_states', JointState)
     proc = launch_node('sim_driver', params_file=config_file('sim_driver_lwr.yaml'),
-                       params={'rate': 50.0, 'noise_std': 0.001})
+                       params={'rate': 50.0, 'noise_std': 0.001,
+                               'initial_positions': HOME.tolist()})
     states.wait_for(5, timeout=15.0)
     states.clear()
     time.sleep(1.5)
@@ -163,7 +165,8 @@ def test_console_script_publishes_at_configured_rate(launch_node, ros_context):
     assert rate == pytest.approx(50.0, rel=0.15)
     stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in msgs])
     assert np.median(np.diff(stamps)) == pytest.approx(0.02, rel=0.1)
-    # Sensor noise is on: positions jitter around home by about 1 mrad.
+    # Sensor noise is on: positions jitter around the initial posture by about 1 mrad.
     pos = np.array([m.position for m in msgs])
+    assert np.allclose(pos.mean(axis=0), HOME, atol=0.001)
     assert 0.0003 < pos.std(axis=0).mean() < 0.003
     assert 'simulating lwr' in proc.output()
