@@ -41,6 +41,7 @@ Everything is deterministic from ``seed`` (the DLR sets use it only for ``noise`
 """
 
 from dataclasses import dataclass, field
+import functools
 
 from latent_control.robots import make_robot
 from latent_control.robots.lwr import _ry, _rz
@@ -191,7 +192,9 @@ def _limit_report(robot, Q, labels):
     return out
 
 
-def _lwr_line_set(task, n, samples, noise, rng):
+@functools.lru_cache(maxsize=8)
+def _lwr_line_set_clean(task, samples):
+    """Return the noise-free DLR set (cached: read-only arrays, copy before use)."""
     if task == 'lwr_alpha':
         alphas = np.array(LWR_ALPHAS)
         starts = np.tile([LWR_LINE_X, LWR_ALPHA_Y], (len(alphas), 1))
@@ -200,10 +203,18 @@ def _lwr_line_set(task, n, samples, noise, rng):
         starts = np.column_stack([np.full(36, LWR_LINE_X), ys])
         alphas = np.full(36, LWR_POSITION_ALPHA)
     Q, points, heights = _lwr_sequences(starts, alphas, samples)
-    robot = make_robot('lwr')
     labels = alphas if task == 'lwr_alpha' else starts[:, 1]
-    report = _limit_report(robot, Q, labels)
-    Q, points, alphas, starts = Q[:n], points[:n], alphas[:n], starts[:n]
+    report = _limit_report(make_robot('lwr'), Q, labels)
+    for array in (Q, points, heights, alphas, starts):
+        array.flags.writeable = False
+    return Q, points, heights, alphas, starts, tuple(report)
+
+
+def _lwr_line_set(task, n, samples, noise, rng):
+    Q, points, heights, alphas, starts, report = _lwr_line_set_clean(task, samples)
+    report = [dict(r) for r in report]
+    Q, points, alphas, starts = (a[:n].copy() for a in (Q, points, alphas, starts))
+    heights = heights.copy()
     info = {
         'rotation': LWR_ROTATION.copy(),
         'samples': int(samples),
