@@ -1,0 +1,321 @@
+"""
+Benchmark the 1 kHz control loop: sim_driver -> model -> policy -> model -> sim_driver.
+
+Real processes from the console scripts, in one leased ROS domain:
+
+- ``sim_driver`` (robot ``lwr``) publishes ``joint_states`` at ``--rate`` Hz (1,000)
+  and tracks ``joint_command``;
+- ``model`` encodes every ``joint_states`` to ``latent_state`` (``gp`` encoder) and
+  decodes every ``latent_command`` to ``joint_command`` (variance gate);
+- ``policy`` (DMP mode) publishes ``latent_command`` at ``--rate`` Hz, copying the
+  stamp of the latest ``latent_state``.
+
+The stamp of a ``joint_states`` message travels through every hop, so a probe node
+subscribed to ``joint_command`` measures the stamp-to-command latency (receipt time
+minus stamp, same clock) and the achieved command rate; it also counts
+``joint_states`` (the driver's achieved rate). Measured over ``--seconds`` (60)
+after a 2 s warm-up: rates, latency p50 / p99 / max, CPU share of each process.
+The model is a GPLVM (``--model full``: 120 ``lwr_alpha`` postures in 6 sequences)
+or the sparse model (``--model sparse``: 1,008 postures, 100 inducing points).
+
+``--profile`` runs the model and policy processes under cProfile and prints their
+top functions; ``--json PATH`` writes the figures.
+"""
+
+import argparse
+import json
+import os
+from pathlib import Path
+import pstats
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
+    os.environ.setdefault(_var, '1')
+
+import numpy as np  # noqa: E402
+
+
+def cpu_seconds(pid):
+    """Return user + system CPU seconds of a process."""
+    with open(f'/proc/{pid}/stat') as handle:
+        fields = handle.read().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def percentiles(values):
+    """Return p50 / p99 / max (ms) of latencies in seconds."""
+    if not values:
+        return {'p50_ms': None, 'p99_ms': None, 'max_ms': None, 'n': 0}
+    a = np.asarray(values) * 1e3
+    return {'p50_ms': round(float(np.percentile(a, 50)), 3),
+            'p99_ms': round(float(np.percentile(a, 99)), 3),
+            'max_ms': round(float(a.max()), 3), 'n': int(a.size)}
+
+
+def fit_model(path, kind):
+    """Fit and save the loop's model with its joint names; return the demonstrations."""
+    from latent_control.demonstrations import make_demonstrations
+    from latent_control.gplvm import GPLVM
+    from latent_control.nodes.model import _write_joint_names
+    from latent_control.sparse_gplvm import SparseGPLVM
+    if kind == 'full':
+        demos = make_demonstrations('lwr_alpha', n=6)
+        model = GPLVM(2, seed=0).fit(demos.Y, sequences=demos.sequences, max_iter=200)
+    else:
+        demos = make_demonstrations('lwr_alpha', samples=28)
+        model = SparseGPLVM(2, n_inducing=100, seed=0).fit(
+            demos.Y, sequences=demos.sequences, max_iter=300)
+    model.encoder('gp')
+    model.save(str(path))
+    _write_joint_names(path, demos.joint_names)
+    return demos
+
+
+class Graph:
+    """Node processes from console scripts in one leased domain, stopped at exit."""
+
+    def __init__(self, workdir, profile_dir=None):
+        from latent_control.demo import child_environment
+        from latent_control.ros_domains import acquire_domain_id
+        self.lease = acquire_domain_id()
+        self.env = child_environment(self.lease.domain_id)
+        for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE',
+                    'FASTRTPS_DEFAULT_PROFILES_FILE'):
+            if key in self.env:
+                os.environ[key] = self.env[key]
+        self.workdir = Path(workdir)
+        self.profile_dir = profile_dir
+        self.procs = {}
+
+    def start(self, exe, params, profile=False):
+        """Start ``exe`` with ROS parameters (optionally under cProfile)."""
+        path = str(Path(sys.executable).parent / exe)
+        args = [path]
+        if profile and self.profile_dir is not None:
+            args = [sys.executable, '-m', 'cProfile', '-o',
+                    str(Path(self.profile_dir) / f'{exe}.prof'), path]
+        args.append('--ros-args')
+        for key, value in params.items():
+            args += ['-p', f'{key}:={json.dumps(value)}']
+        log = open(self.workdir / f'{exe}.log', 'wb')
+        proc = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=self.env,
+                                start_new_session=True)
+        self.procs[exe] = proc
+        return proc
+
+    def stop(self):
+        """SIGINT every process (SIGKILL after 10 s)."""
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGINT)
+        for proc in self.procs.values():
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+        self.procs.clear()
+
+
+class Probe:
+    """An rclpy node in a private context, spun by a background thread."""
+
+    def __init__(self, domain_id):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node('bench_loop_probe', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self):
+        while not self._stop.is_set() and self.context.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except Exception:  # noqa: B902 - shutdown race
+                break
+
+    def trigger(self, service, timeout=30.0):
+        """Call a Trigger service; return (success, message)."""
+        from std_srvs.srv import Trigger
+        client = self.node.create_client(Trigger, service)
+        if not client.wait_for_service(timeout_sec=20):
+            raise RuntimeError(f'{service} not available')
+        done = threading.Event()
+        future = client.call_async(Trigger.Request())
+        future.add_done_callback(lambda _f: done.set())
+        if not done.wait(timeout):
+            raise RuntimeError(f'{service} did not answer')
+        return future.result().success, future.result().message
+
+    def shutdown(self):
+        """Stop spinning and shut the context down."""
+        self._stop.set()
+        self._thread.join(timeout=5)
+        self.executor.shutdown(timeout_sec=1)
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+def wait_for(predicate, timeout, what):
+    """Poll ``predicate`` until true or raise after ``timeout`` s."""
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise RuntimeError(f'timed out waiting for {what}')
+        time.sleep(0.01)
+
+
+def run_loop(work, rate, seconds, kind, profile_dir=None):
+    """Run the loop once and return its figures."""
+    from latent_control.nodes.messages import COMMAND_QOS, JOINT_STATES_QOS
+    from sensor_msgs.msg import JointState
+    model_path = work / f'loop_{kind}.npz'
+    demos = fit_model(model_path, kind)
+    graph = Graph(work, profile_dir)
+    probe = None
+    try:
+        q0 = demos.Y[0]
+        graph.start('sim_driver', {'robot': 'lwr', 'rate': float(rate),
+                                   'initial_positions': q0.tolist(), 'time_constant': 0.02,
+                                   'command_timeout': 1.0, 'end_effector_decimation': 50})
+        graph.start('model', {'model_path': str(model_path), 'encoder': 'gp',
+                              'dataset_path': str(work / 'none.npz'), 'max_variance': 10.0},
+                    profile=True)
+        graph.start('policy', {'model_path': str(model_path), 'mode': 'dmp',
+                               'rate': float(rate), 'duration': 4.0,
+                               'tau': 4.0 / max(seconds + 4.0, 1.0), 'goal_tolerance': 0.0,
+                               'timeout': float(seconds) + 30.0, 'max_variance': 10.0},
+                    profile=True)
+        probe = Probe(graph.lease.domain_id)
+        lock = threading.Lock()
+        lat, cmd_t, js_t, lc_t = [], [], [], []
+
+        def on_command(msg):
+            now = probe.node.get_clock().now().nanoseconds
+            stamp = msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec
+            with lock:
+                lat.append((now - stamp) * 1e-9)
+                cmd_t.append(time.monotonic())
+
+        def on_states(msg):
+            with lock:
+                js_t.append(time.monotonic())
+
+        def on_latent_command(msg):
+            with lock:
+                lc_t.append(time.monotonic())
+
+        probe.node.create_subscription(JointState, 'joint_command', on_command, COMMAND_QOS)
+        probe.node.create_subscription(JointState, 'joint_states', on_states, JOINT_STATES_QOS)
+        probe.node.create_subscription(JointState, 'latent_command', on_latent_command,
+                                       COMMAND_QOS)
+        latent_seen = []
+        probe.node.create_subscription(JointState, 'latent_state',
+                                       lambda m: latent_seen.append(1), 10)
+        wait_for(lambda: len(latent_seen) > 10, 60, 'latent_state from the model')
+        ok, message, deadline = False, '', time.monotonic() + 30
+        while not ok and time.monotonic() < deadline:
+            ok, message = probe.trigger('/policy/start')
+            if not ok:
+                time.sleep(0.2)
+        if not ok:
+            raise RuntimeError(f'policy/start failed: {message}')
+        time.sleep(2.0)
+        with lock:
+            for buf in (lat, cmd_t, js_t, lc_t):
+                buf.clear()
+        cpu0 = {name: cpu_seconds(p.pid) for name, p in graph.procs.items()}
+        t0 = time.monotonic()
+        time.sleep(seconds)
+        elapsed = time.monotonic() - t0
+        cpu = {name: round((cpu_seconds(p.pid) - cpu0[name]) / elapsed, 3)
+               for name, p in graph.procs.items()}
+        with lock:
+            lat_copy, n_cmd, n_js, n_lc = list(lat), len(cmd_t), len(js_t), len(lc_t)
+            gaps = np.diff(np.asarray(cmd_t)) if len(cmd_t) > 1 else np.zeros(1)
+        probe.trigger('/policy/stop')
+        lat_ms = np.asarray(lat_copy) * 1e3 if lat_copy else np.zeros(1)
+        return {'model': kind, 'target_rate_hz': rate, 'duration_s': round(elapsed, 1),
+                'joint_states_rate_hz': round(n_js / elapsed, 1),
+                'latent_command_rate_hz': round(n_lc / elapsed, 1),
+                'joint_command_rate_hz': round(n_cmd / elapsed, 1),
+                'stamp_to_command_latency': percentiles(lat_copy),
+                'fraction_latency_over_3ms': round(float(np.mean(lat_ms > 3.0)), 5),
+                'max_command_gap_ms': round(1e3 * float(gaps.max()), 2),
+                'cpu_share': cpu, 'load_average': os.getloadavg()[0]}
+    finally:
+        if probe is not None:
+            probe.shutdown()
+        graph.stop()
+        graph.lease.release()
+
+
+def top_functions(path, n=15):
+    """Return the top ``n`` functions of a cProfile file by internal time."""
+    stats = pstats.Stats(str(path))
+    rows = []
+    for (file, line, func), (cc, nc, tt, ct, _) in stats.stats.items():
+        rows.append({'function': f'{Path(file).name}:{line}({func})', 'calls': nc,
+                     'tottime_s': round(tt, 3), 'cumtime_s': round(ct, 3)})
+    rows.sort(key=lambda r: -r['tottime_s'])
+    return rows[:n]
+
+
+def main(argv=None):
+    """Run the loop benchmark, print a summary, optionally write JSON."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[1])
+    parser.add_argument('--rate', type=float, default=1000.0, help='loop rate, Hz')
+    parser.add_argument('--seconds', type=float, default=60.0, help='measured duration, s')
+    parser.add_argument('--model', default='full', choices=('full', 'sparse', 'both'))
+    parser.add_argument('--profile', action='store_true',
+                        help='run model and policy under cProfile and print hot spots')
+    parser.add_argument('--json', default=None)
+    args = parser.parse_args(argv)
+    kinds = ('full', 'sparse') if args.model == 'both' else (args.model,)
+    out = {'runs': []}
+    with tempfile.TemporaryDirectory(prefix='bench_loop_') as tmp:
+        work = Path(tmp)
+        for kind in kinds:
+            prof = None
+            if args.profile:
+                prof = work / f'prof_{kind}'
+                prof.mkdir()
+            r = run_loop(work, args.rate, args.seconds, kind, prof)
+            lat = r['stamp_to_command_latency']
+            print(f'{kind}: target {r["target_rate_hz"]:.0f} Hz for {r["duration_s"]} s; '
+                  f'joint_states {r["joint_states_rate_hz"]} Hz, latent_command '
+                  f'{r["latent_command_rate_hz"]} Hz, joint_command '
+                  f'{r["joint_command_rate_hz"]} Hz; stamp-to-command latency p50 '
+                  f'{lat["p50_ms"]} ms, p99 {lat["p99_ms"]} ms, max {lat["max_ms"]} ms '
+                  f'({100 * r["fraction_latency_over_3ms"]:.2f} % > 3 ms); largest command '
+                  f'gap {r["max_command_gap_ms"]} ms; CPU share {r["cpu_share"]}; load '
+                  f'{r["load_average"]:.1f}', flush=True)
+            if prof is not None:
+                r['profile'] = {}
+                for exe in ('model', 'policy'):
+                    path = prof / f'{exe}.prof'
+                    if path.exists():
+                        r['profile'][exe] = top_functions(path)
+                        print(f'  {exe} hot spots (tottime s, calls):')
+                        for row in r['profile'][exe][:10]:
+                            print(f'    {row["tottime_s"]:8.3f} {row["calls"]:9d}  '
+                                  f'{row["function"]}')
+            out['runs'].append(r)
+    if args.json:
+        with open(args.json, 'w') as f:
+            json.dump(out, f, indent=2)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
