@@ -121,7 +121,8 @@ def test_console_script_drives_sim_driver_and_exits_zero(launch_node):
     out = demo.output()
     assert code == 0, out
     assert 'no recorder: only driving' in out
-    assert '[1/2] sequence 0 (alpha 2.2 rad): 4 postures streamed at 20 Hz; reached' in out
+    assert '[1/2] sequence 0 (alpha 2.2 rad): 4 postures streamed at 20 Hz; done in' in out
+    assert 'first and last postures reached' in out
     assert '[2/2] sequence 1 (alpha 2.3 rad)' in out
     assert 'done: 2/2 reached' in out
 

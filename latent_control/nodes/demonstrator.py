@@ -362,8 +362,14 @@ class DemonstratorNode(Node):
             label = self._sequence_label(k)
             what = (f'sequence {k}{label}: {len(self._targets)} postures streamed at '
                     f'{self.params["rate"]:g} Hz')
-        status = (f'reached in {seconds:.2f} s' if reached else
-                  f'NOT reached within {self.params["settle_timeout"]:g} s')
+        limit = f'{self.params["settle_timeout"]:g} s'
+        if self.mode == 'keyframes':
+            status = f'reached in {seconds:.2f} s' if reached else f'NOT reached within {limit}'
+        else:
+            status = f'done in {seconds:.2f} s, ' + (
+                'first and last postures reached' if reached else
+                'first posture NOT reached' if not self._reached_first else
+                f'last posture NOT reached within {limit}')
         line = f'[{k + 1}/{total}] {what}; {status} (max error {error:.4f})'
         if self._clamped:
             line += ', clamped to joint limits'
