@@ -152,12 +152,7 @@ def _bimanual_arms(rng, n):
 # ---------------------------------------------------------------------- LWR sets
 def _solve_path(robot, points, alphas, reference):
     """IK along a path, each solution the branch nearest the previous one."""
-    out = np.empty((len(points), 7))
-    ref = reference
-    for k, (p, a) in enumerate(zip(points, alphas)):
-        ref = robot.ik(p, LWR_ROTATION, a, reference=ref, check_limits=False)
-        out[k] = ref
-    return out
+    return robot.ik_path(points, LWR_ROTATION, alphas, reference=reference)
 
 
 def _start_posture(robot, point, alpha):

@@ -166,17 +166,14 @@ def test_lwr_ik_respects_limits_and_branch():
 
 def test_lwr_reference_continuation_never_flips_branch():
     # Along a straight path, solving each pose with the previous solution as reference
-    # gives a continuous joint path on one branch; the default (nearest zero) may flip.
+    # gives a continuous joint path on one branch.
     robot = make_robot('lwr')
     r = _ry(np.pi / 2)
     path = np.column_stack([np.full(200, 0.45), np.linspace(-0.4, 0.4, 200),
                             np.full(200, 0.5)])
-    q = robot.ik(path[0], r, 1.0)
-    out = [q]
-    for p in path[1:]:
-        q = robot.ik(p, r, 1.0, reference=q)
-        out.append(q)
-    out = np.array(out)
+    out = robot.ik_path(path, r, 1.0, reference=robot.ik(path[0], r, 1.0))
+    assert np.allclose(robot.pose(out)[0], path, atol=1e-12)
+    assert np.allclose(robot.swivel(out), 1.0, atol=1e-9)
     assert np.abs(np.diff(out, axis=0)).max() < 0.05
     signs = np.sign(out[:, [1, 3, 5]])
     assert np.all(signs == signs[0])

@@ -417,3 +417,49 @@ class LWR:
                 + ('' if branch is None else f' on branch {branch.tolist()}'))
         cand = sols[keep]
         return cand[np.argmin(np.sum((cand - ref) ** 2, axis=1))].copy()
+
+    def ik_path(self, positions, rotation, swivel, *, reference=None, check_limits=False):
+        """
+        IK along a path with a consistent branch (each solution nearest the previous).
+
+        Parameters
+        ----------
+        positions : array_like, shape (T, 3)
+            Flange positions, m.
+        rotation : array_like, shape (3, 3) or (T, 3, 3)
+            Flange rotation(s).
+        swivel : float or array_like, shape (T,)
+            Swivel angle(s), rad.
+        reference : array_like, shape (7,), or None
+            The first solution is the one nearest this posture (default: zero).
+        check_limits : bool
+            Only accept solutions inside the limits (may then switch branch where the
+            continued one leaves them); default False: continuity first.
+
+        Returns
+        -------
+        numpy.ndarray, shape (T, 7)
+
+        Raises
+        ------
+        ValueError
+            If a pose is out of reach (or, with ``check_limits``, outside the limits).
+
+        """
+        positions = np.asarray(positions, dtype=float)
+        if positions.ndim != 2 or positions.shape[1] != 3:
+            raise ValueError(f'positions must have shape (T, 3), got {positions.shape}')
+        n = len(positions)
+        rotation = np.asarray(rotation, dtype=float)
+        rotations = np.broadcast_to(rotation, (n, 3, 3)) if rotation.shape == (3, 3) \
+            else rotation
+        if rotations.shape != (n, 3, 3):
+            raise ValueError(f'rotation must have shape (3, 3) or ({n}, 3, 3)')
+        swivels = np.broadcast_to(np.asarray(swivel, dtype=float), (n,))
+        out = np.empty((n, 7))
+        ref = reference
+        for k in range(n):
+            ref = self.ik(positions[k], rotations[k], float(swivels[k]), reference=ref,
+                          check_limits=check_limits)
+            out[k] = ref
+        return out
