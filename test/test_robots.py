@@ -179,6 +179,20 @@ def test_lwr_reference_continuation_never_flips_branch():
     assert np.all(signs == signs[0])
 
 
+def test_lwr_ik_path_continuous_through_wrap():
+    # Sweeping the swivel at a fixed pose drives joint 3 through +-pi: the path keeps
+    # going (unwrapped, beyond the limits) while the wrapped default jumps branch.
+    robot = make_robot('lwr')
+    r, p = _ry(np.pi / 2), np.array([0.5, 0.0, 0.5])
+    alphas = np.linspace(0.5, 5.5, 300)
+    default = np.array([robot.ik(p, r, a, check_limits=False) for a in alphas])
+    assert np.abs(np.diff(default, axis=0)).max() > 3.0
+    path = robot.ik_path(np.tile(p, (300, 1)), r, alphas)
+    assert np.abs(np.diff(path, axis=0)).max() < 0.1
+    assert np.allclose(robot.swivel(path), alphas, atol=1e-9)
+    assert np.abs(path).max() > np.pi
+
+
 # ----------------------------------------------------------------------- bimanual arms
 @pytest.mark.parametrize('q, left, right', [
     ([0, 0, np.pi / 2, 0], [2.2, 0], [0, 2.2]),

@@ -387,7 +387,10 @@ class LWR:
         branch : sequence of 3 int in {1, -1}, or None
             Force the signs of ``(q2, q4, q6)`` instead of choosing by distance.
         check_limits : bool
-            Only accept solutions inside the joint limits.
+            Only accept solutions inside the joint limits. If False and a
+            ``reference`` is given, each joint angle is unwrapped to within pi of the
+            reference (it may then exceed +-pi), so a path continued through
+            ``reference`` never jumps by 2 pi.
 
         Returns
         -------
@@ -411,6 +414,10 @@ class LWR:
             keep &= np.all(branches == branch, axis=1)
         if check_limits:
             keep &= self.within_limits(sols)
+        elif reference is not None:
+            # Continuity first: unwrap each joint to within pi of the reference, so a
+            # path that crosses +-pi continues (beyond the limits) instead of jumping.
+            sols = sols + 2.0 * np.pi * np.round((ref - sols) / (2.0 * np.pi))
         if not np.any(keep):
             raise ValueError(
                 f'no IK solution inside the joint limits for swivel {swivel:.3f} rad'
