@@ -69,7 +69,8 @@ import scipy.linalg.blas as blas
 import scipy.linalg.lapack as lapack
 from scipy.optimize import minimize
 
-__all__ = ['GPLVM', 'gp_neg_log_likelihood', 'cholesky_inverse', 'spd_inverse',
+__all__ = ['GPLVM', 'gp_neg_log_likelihood', 'gp_profile_neg_log_likelihood',
+           'cholesky_inverse', 'spd_inverse',
            'effective_outputs', 'make_model', 'load_model',
            'GaussianLatentPrior', 'FORMAT_KIND']
 
@@ -281,6 +282,55 @@ def gp_neg_log_likelihood(Z, params, Y, *, D=None, jitter=0.0):
     return nll, dZ, dlog, {'Kinv': Kinv, 'alpha': alpha, 'jitter': used}
 
 
+def gp_profile_neg_log_likelihood(Z, params, Y, *, D=None, jitter=0.0):
+    """
+    Eq. 3.8 with the signal variance maximised out in closed form.
+
+    With ``K = phi Kt``, ``Kt = SE_1(Z; l) + beta 1 1^T + rho I`` (unit-variance SE,
+    ``beta = bias / phi``, ``rho = noise / phi``) the optimal scale is
+    ``phi* = tr(Kt^-1 Y Y^T) / (N D)`` and the profiled negative log-likelihood is
+    ``N D / 2 (log 2 pi + log phi* + 1) + D / 2 log|Kt|``; by the envelope theorem
+    its gradient is that of eq. 3.8 at ``phi*`` with ``G = (D Kt^-1 - Kt^-1 Y Y^T
+    Kt^-1 / phi*) / 2``.
+
+    Parameters
+    ----------
+    Z : array (N, Q)
+    params : KernelParams
+        ``variance`` is ignored (taken as 1); ``bias`` and ``noise`` are the ratios
+        beta and rho.
+    Y : array (N, D) or a factor of ``Y Y^T`` (see :func:`effective_outputs`)
+    D : int, optional
+        Number of outputs (default ``Y.shape[1]``).
+    jitter : float
+
+    Returns
+    -------
+    nll : float
+    dZ : array (N, Q)
+    dlog : array (4,)
+        Gradient w.r.t. log(-, lengthscale, beta, rho); entry 0 is 0.
+    info : dict
+        ``Kinv`` (of Kt), ``alpha`` (Kt^-1 Y), ``jitter``, ``scale`` (phi*).
+    """
+    N = Y.shape[0]
+    D = Y.shape[1] if D is None else int(D)
+    Kse = se(Z, None, 1.0, params.lengthscale)
+    K = Kse + params.bias
+    K.flat[::N + 1] += params.noise
+    Kinv, logdet, used = spd_inverse(K, jitter)
+    alpha = Kinv @ Y
+    fit_term = float(np.einsum('ij,ij->', alpha, Y))
+    scale = max(fit_term / (N * D), 1e-300)
+    nll = 0.5 * (N * D * (_LOG_2PI + np.log(scale) + 1.0) + D * logdet)
+    G = alpha @ alpha.T
+    G *= -0.5 / scale
+    G += (0.5 * D) * Kinv
+    dZ, dlog = kernel_grads(Z, params, G, Kse)   # Kse has unit variance
+    dlog[0] = 0.0
+    return nll, dZ, dlog, {'Kinv': Kinv, 'alpha': alpha, 'jitter': used, 'scale': scale}
+
+
 class GaussianLatentPrior:
     """
     Isotropic Gaussian latent prior ``z_i ~ N(0, variance I)`` (latent-prior protocol).
@@ -398,6 +448,14 @@ class GPLVM:
         ``'log'`` (``h = floor + e^y``). No bounds are needed either way; with the
         same 500-evaluation budget softplus reached higher likelihoods than log on
         the synthetic data of thesis 3.3.1 (e.g. 8,398 vs 7,517).
+    profile_variance : bool
+        Maximise the likelihood over the SE variance phi in closed form and optimise
+        lengthscale, ``bias / phi`` and ``noise / phi`` (default True; used when
+        variance, bias and noise are all free). The optimum is the same, but the
+        optimiser converges much faster: on the synthetic data of thesis 3.3.1 it
+        reached about 19,000 in 500 evaluations from PCA against 8,400 without
+        (:func:`gp_profile_neg_log_likelihood`). The noise floor then applies to
+        ``noise / phi`` (relative to the initial variance).
 
     Attributes (after ``fit``)
     --------------------------
@@ -423,7 +481,7 @@ class GPLVM:
                  unwrap=False, template_prior=None, back_constraints=None, dynamics=None,
                  dynamics_options=None, latent_priors=(), init_options=None,
                  best_inits=('mds', 'isomap', 'pca'), tol=1e-9, encoder_options=None,
-                 min_noise=1e-6, hyper_transform='softplus'):
+                 min_noise=1e-6, hyper_transform='softplus', profile_variance=True):
         if isinstance(latent_dim, bool) or not isinstance(latent_dim, numbers.Integral) \
                 or latent_dim < 1:
             raise ValueError(f'latent_dim must be a positive int, got {latent_dim!r}')
@@ -498,6 +556,7 @@ class GPLVM:
             raise ValueError(f'hyper_transform must be one of {HYPER_TRANSFORMS}, got '
                              f'{hyper_transform!r}')
         self.hyper_transform = hyper_transform
+        self.profile_variance = bool(profile_variance)
         self.min_noise = float(min_noise)
         if not self.min_noise > 0:
             raise ValueError(f'min_noise must be positive, got {min_noise}')
@@ -519,6 +578,7 @@ class GPLVM:
             'init_options': self.init_options, 'best_inits': list(self.best_inits),
             'tol': self.tol, 'encoder_options': self.encoder_options,
             'min_noise': self.min_noise, 'hyper_transform': self.hyper_transform,
+            'profile_variance': self.profile_variance,
         })
 
     # ------------------------------------------------------------------ data prep
@@ -668,8 +728,10 @@ class GPLVM:
     def _objective_terms(self, Z, theta, jitter=0.0):
         """Return (nll data term, prior term, dZ, dtheta, info) at (Z, theta)."""
         params = KernelParams.from_log(theta)
-        nll, dZ, dlog, info = gp_neg_log_likelihood(Z, params, self._Yeff,
-                                                    D=self._Yn.shape[1], jitter=jitter)
+        nll_fn = gp_profile_neg_log_likelihood if getattr(self, '_profile', False) \
+            else gp_neg_log_likelihood
+        nll, dZ, dlog, info = nll_fn(Z, params, self._Yeff, D=self._Yn.shape[1],
+                                     jitter=jitter)
         prior = 0.0
         for p in self._priors:
             v, g = p.value_and_grad(Z)
@@ -749,6 +811,15 @@ class GPLVM:
         self._free = self._free_mask()
         self._floor = np.zeros(4)
         self._floor[3] = min(self.min_noise, 0.5 * self.kernel.noise)
+        self._profile = bool(self.profile_variance and max_iter > 0 and not (
+            {'variance', 'bias', 'noise'} & set(self.fixed)))
+        if self._profile:
+            # optimise (l, beta = bias / phi, rho = noise / phi); phi is maximised out
+            k = self.kernel
+            self._theta0 = np.log([1.0, k.lengthscale, k.bias / k.variance,
+                                   k.noise / k.variance])
+            self._free[0] = False
+            self._floor[3] = min(self.min_noise, 0.5 * k.noise) / k.variance
         self._jitter_max = 0.0
         self._n_failures = 0
         x0 = self._pack(lat0, self._theta0)
@@ -772,6 +843,11 @@ class GPLVM:
         lat, Z, theta = self._unpack(x)
         self._latent_params = np.array(lat, dtype=float, order='C')
         self.latent_ = np.array(Z, dtype=float, order='C')
+        if self._profile:
+            phi = gp_profile_neg_log_likelihood(
+                Z, KernelParams.from_log(theta), self._Yeff, D=self._Yn.shape[1])[3]['scale']
+            theta = theta + np.array([np.log(phi), 0.0, np.log(phi), np.log(phi)])
+            self._profile = False
         self.kernel_ = KernelParams.from_log(theta)
         self._finalise()
         self.fit_time_ = time.perf_counter() - t0

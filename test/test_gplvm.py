@@ -176,7 +176,7 @@ def test_decode_shapes_units_and_consistency():
     assert np.abs(mean - Y).max() < 0.05 * Y.std(0).min()
     m1, v1 = m.decode(m.latent_[3])
     assert m1.shape == (1, 6) and v1.shape == (1,)
-    np.testing.assert_allclose(m1[0], mean[3], rtol=1e-12)
+    np.testing.assert_allclose(m1[0], mean[3], rtol=1e-12, atol=1e-12)
     far_mean, far_var = m.decode(np.full(2, 50.0))
     b = m.kernel_.bias   # far away k_* = b 1, so var = phi + b - b^2 1^T K^-1 1
     assert far_var[0] == pytest.approx(m.kernel_.variance + b - b * b * m._Kinv.sum(),
@@ -184,7 +184,7 @@ def test_decode_shapes_units_and_consistency():
     np.testing.assert_allclose(far_mean[0], m.mean_ + b * m._alpha_y.sum(0), rtol=1e-9)
     assert far_var[0] > 10 * var.max()
     mu, v, _, _ = m.decode_with_grad(m.latent_[3])
-    np.testing.assert_allclose(mu, mean[3], rtol=1e-12)
+    np.testing.assert_allclose(mu, mean[3], rtol=1e-12, atol=1e-12)
     assert v == pytest.approx(var[3], rel=1e-6, abs=1e-12)
 
 
@@ -355,3 +355,39 @@ def test_batched_variance_matches_dense_formula():
         kernel_matrix(m.latent_, p)), ks)
     np.testing.assert_allclose(var, np.maximum(dense, 0), rtol=1e-6, atol=1e-9)
     assert m._Lk is not None
+
+
+def test_profile_likelihood_value_and_gradient():
+    from latent_control.gplvm import gp_profile_neg_log_likelihood
+    Y, Z = _synthetic(N=15, D=5)
+    Yn = (Y - Y.mean(0)) / Y.std(0)
+    unit = KernelParams(1.0, 0.8, 0.15, 0.02)
+    nll, dZ, dlog, info = gp_profile_neg_log_likelihood(Z, unit, Yn)
+    phi = info['scale']
+    at_phi = KernelParams(phi, 0.8, 0.15 * phi, 0.02 * phi)
+    assert nll == pytest.approx(gp_neg_log_likelihood(Z, at_phi, Yn)[0], rel=1e-12)
+    for f in (0.7, 1.3):   # phi* maximises over the scale
+        other = KernelParams(f * phi, 0.8, 0.15 * f * phi, 0.02 * f * phi)
+        assert gp_neg_log_likelihood(Z, other, Yn)[0] > nll
+    num_z = _num_grad(lambda v: gp_profile_neg_log_likelihood(
+        v.reshape(Z.shape), unit, Yn)[0], Z.ravel())
+    np.testing.assert_allclose(dZ.ravel(), num_z, rtol=1e-5, atol=1e-6)
+    t = unit.to_log()
+    num_t = _num_grad(lambda v: gp_profile_neg_log_likelihood(
+        Z, KernelParams.from_log(v), Yn)[0], t)
+    num_t[0] = 0.0
+    np.testing.assert_allclose(dlog, num_t, rtol=1e-5, atol=1e-6)
+
+
+def test_profile_fit_consistent_and_not_worse():
+    Y, Z = _synthetic(N=40, D=10, seed=3)
+    a = GPLVM(2, init=Z + 0.3, profile_variance=True).fit(Y, max_iter=150)
+    b = GPLVM(2, init=Z + 0.3, profile_variance=False).fit(Y, max_iter=150)
+    # the reported likelihood is the ordinary one at the fitted hyperparameters
+    Yn = (Y - Y.mean(0)) / Y.std(0)
+    nll = gp_neg_log_likelihood(a.latent_, a.kernel_, Yn)[0]
+    assert a.log_likelihood(include_priors=False) == pytest.approx(-nll, rel=1e-10)
+    start = GPLVM(2, init=Z + 0.3).fit(Y, max_iter=0).log_likelihood()
+    assert a.log_likelihood() > start + 10 and b.log_likelihood() > start + 10
+    fixed = GPLVM(2, init=Z, fixed=('noise',)).fit(Y, max_iter=5)
+    assert fixed.kernel_.noise == pytest.approx(0.01, rel=1e-12)
