@@ -170,3 +170,10 @@ def test_console_script_publishes_at_configured_rate(launch_node, ros_context):
     assert np.allclose(pos.mean(axis=0), HOME, atol=0.001)
     assert 0.0003 < pos.std(axis=0).mean() < 0.003
     assert 'simulating lwr' in proc.output()
+    # A bad command is logged (throttled warning) by the process, which keeps running.
+    pub = _commander(ctx)
+    pub.publish(joint_state(['lwr_joint_1'], [float('nan')]))
+    proc.wait_for_output('rejected message on joint_command: non_finite', timeout=5.0)
+    states.clear()
+    states.wait_for(5, timeout=5.0)
+    assert proc.alive()
