@@ -37,11 +37,19 @@ Methods: ``joint`` (no reduction), ``pca`` (:class:`latent_control.pca.PCAModel`
 initialised with l = 1, phi = 1, noise 0.135, bias 0.135, standard normal latent
 prior, L316), ``bc-gplvm-<init>`` (KBR back-constraints, RBF width 3.905),
 ``gpdm-<init>`` (dynamics on latent differences, SE + linear + noise, l = 3.905) and
-``tmp-gplvm-<init>`` (template prior: diagonal-line template, sigma_T^2 = 1e-3,
-L1100); ``<init>`` in lines | random | pca | mds | isomap. Every latent method is
-scored with linear and with spline latent interpolation (``<method>/linear``,
+``tmp-gplvm-<init>`` (template prior: diagonal-line template, sigma_T^2 = 1e-3 as
+L1100 for ``interpolation``; 1e-5 for ``dmp-interpolation``, see below); ``<init>``
+in lines | random | pca | mds | isomap. Every latent method is scored with linear and with spline latent interpolation (``<method>/linear``,
 ``<method>/spline``). The optimiser budget is ``--max-iter`` L-BFGS-B iterations
 (the thesis: 500 conjugate-gradient steps).
+
+TmP template noise for the DMP: with the thesis's sigma_T^2 = 1e-3 the latent
+sequences of this implementation (template extent 2 latent units, N(0, 1)
+translations) bend by up to ~0.1 latent units relative to each other, and a DMP
+modulated from the first sequence misses the others by 6-8 mm at widths 3-5 (success
+0.12 / 0.0); 1e-5 keeps the sequences translated copies (0.92 / 0.72 on the noisy
+position set). The latent scale of the thesis is not stated, so ``--tmp-sigma2``
+sets it; the result records the value used.
 
 JSON: ``ratio[set][noise][method/interp]`` is the list of success ratios over
 ``widths``; ``task_rmse`` holds the matching median task-space RMSEs (m) and
@@ -50,6 +58,7 @@ greater than that of joint-space interpolation of the same kind).
 """
 
 import time
+import warnings
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -69,6 +78,8 @@ KERNEL_INIT = {'variance': 1.0, 'lengthscale': 1.0, 'bias': 0.135, 'noise': 0.13
 BC_LENGTHSCALE = 3.905
 GPDM_LENGTHSCALE = 3.905
 TMP_SIGMA2 = 1e-3
+TMP_SIGMA2_DMP = 1e-5
+ISOMAP_NEIGHBOURS = 12
 
 
 # --------------------------------------------------------------------------- core
@@ -182,7 +193,7 @@ def score_trajectories(robot, q_pred, q_true):
     return {'task_rmse': task, 'alpha_rmse': a_rmse, 'alpha_std': a_std, 'success': ok}
 
 
-def make_model(method, *, seed=0, max_iter=200):
+def make_model(method, *, seed=0, max_iter=200, mds_starts=5, tmp_sigma2=TMP_SIGMA2):
     """
     Build the dimensionality-reduction model named ``method`` (None for ``joint``).
 
@@ -194,6 +205,10 @@ def make_model(method, *, seed=0, max_iter=200):
         Seed of the model's random generator.
     max_iter : int
         Optimiser budget, stored on the returned model as ``max_iter``.
+    mds_starts : int
+        Random starts of the GPLVM-MDS Stress minimisation (the thesis: 100-200).
+    tmp_sigma2 : float
+        Template noise variance sigma_T^2 of the TmP-GPLVM.
 
     Returns
     -------
@@ -219,9 +234,11 @@ def make_model(method, *, seed=0, max_iter=200):
         opts['dynamics'] = 'gpdm'
         opts['dynamics_options'] = {'lengthscale': GPDM_LENGTHSCALE}
     elif family == 'tmp-gplvm':
-        opts['template_prior'] = {'sigma2': TMP_SIGMA2}
+        opts['template_prior'] = {'sigma2': float(tmp_sigma2)}
+    init_options = {'mds': {'n_starts': int(mds_starts)},
+                    'isomap': {'n_neighbors': ISOMAP_NEIGHBOURS}}
     model = GPLVM(2, init=init, seed=seed, kernel=dict(KERNEL_INIT), normalise=False,
-                  **opts)
+                  init_options=init_options, **opts)
     model.max_iter = int(max_iter)
     return model
 
@@ -238,6 +255,7 @@ def _equivalent_postures(q):
     Parameters
     ----------
     q : ndarray, shape (..., 7)
+        Postures, rad.
 
     Returns
     -------
@@ -338,12 +356,14 @@ def load_set(name, *, seed=0, continuous=True):
 class _Fitted:
     """One method fitted on the kept trajectories of one width (joint: identity)."""
 
-    def __init__(self, method, train, *, seed, max_iter):
+    def __init__(self, method, train, *, seed, max_iter, mds_starts=5,
+                 tmp_sigma2=TMP_SIGMA2):
         # train: (K, T, D) kept trajectories (possibly noisy)
         k, t, d = train.shape
         flat = train.reshape(k * t, d)
         self.mean = flat.mean(axis=0)
-        self.model = make_model(method, seed=seed, max_iter=max_iter)
+        self.model = make_model(method, seed=seed, max_iter=max_iter, mds_starts=mds_starts,
+                                tmp_sigma2=tmp_sigma2)
         self.seconds = 0.0
         if self.model is None:
             self.latent = train - self.mean
@@ -407,7 +427,9 @@ def _p_value(ratios, reference):
     a, b = np.asarray(ratios, float), np.asarray(reference, float)
     if np.allclose(a, a[0]) and np.allclose(b, b[0]):
         return 0.0 if a[0] > b[0] else 1.0
-    return float(ttest_ind(a, b, alternative='greater').pvalue)
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore', RuntimeWarning)
+        return float(ttest_ind(a, b, alternative='greater').pvalue)
 
 
 def _sweep(args, *, dmp):
@@ -423,6 +445,9 @@ def _sweep(args, *, dmp):
               'criteria': {'task_rmse_max_m': TASK_RMSE_MAX, 'alpha_rmse_max': ALPHA_MAX,
                            'alpha_std_max': ALPHA_MAX},
               'seed': args.seed, 'max_iter': args.max_iter, 'methods': methods,
+              'mds_starts': getattr(args, 'mds_starts', 5),
+              'tmp_sigma2': _tmp_sigma2(args, dmp),
+              'continuous_branches': not getattr(args, 'raw_branches', False),
               'ratio': {}, 'task_rmse': {}, 'p_value': {}, 'fit_seconds': {},
               'n_targets': {}}
     kinds = ['dmp'] if dmp else ['linear', 'spline']
@@ -453,7 +478,9 @@ def _sweep(args, *, dmp):
                 truth = Q[targets]
                 for method in methods:
                     fitted = _Fitted(method, data[kept], seed=args.seed,
-                                     max_iter=args.max_iter)
+                                     max_iter=args.max_iter,
+                                     mds_starts=getattr(args, 'mds_starts', 5),
+                                     tmp_sigma2=_tmp_sigma2(args, dmp))
                     seconds[method] += fitted.seconds
                     for kind in kinds:
                         if dmp:
@@ -482,6 +509,13 @@ def _sweep(args, *, dmp):
     if args.figures:
         result['figures'] = _figures(result, figure_data, args.figures, dmp=dmp, robot=robot)
     return result
+
+
+def _tmp_sigma2(args, dmp):
+    value = getattr(args, 'tmp_sigma2', None)
+    if value is None:
+        return TMP_SIGMA2_DMP if dmp else TMP_SIGMA2
+    return float(value)
 
 
 def _widths(args, n_traj):
@@ -599,6 +633,11 @@ def _add_common(p, *, dmp):
                    help='L-BFGS-B iterations per model fit (default 150; --quick: 25)')
     p.add_argument('--subsample', type=int, default=None,
                    help='use every k-th pose of each trajectory (default 1; --quick: 2)')
+    p.add_argument('--tmp-sigma2', type=float, default=None,
+                   help='TmP-GPLVM template noise variance (default %g; the thesis 1e-3)'
+                   % (TMP_SIGMA2_DMP if dmp else TMP_SIGMA2))
+    p.add_argument('--mds-starts', type=int, default=5,
+                   help='random starts of the GPLVM-MDS initialisation (default 5)')
     p.add_argument('--raw-branches', action='store_true',
                    help='use the IK branches as generated (default: re-expressed as '
                    'FK-equivalent postures continuous across poses and trajectories)')
