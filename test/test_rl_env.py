@@ -192,3 +192,15 @@ def test_training_learns_to_reach(hands):
     res0 = train_td0(HandsLatent(), task, episodes=1, steps=1, trials=2, seed=0,
                      eval_starts=20, alpha=0.0, eval_steps=100)
     assert res0.success_rate < res.success_rate - 0.3
+
+
+def test_training_with_first_order_tracking_runs(hands):
+    """The driver-dynamics variant trains and evaluates (encoder called every step)."""
+    model = HandsLatent()
+    res = train_td0(model, hands, episodes=3, steps=30, trials=2, seed=1, eval_starts=3,
+                    tracking='first_order', tau=0.05, noise_std=1e-3)
+    assert res.env.tracking == 'first_order'
+    assert model.encoded >= 90
+    assert np.all(np.isfinite(res.episode_rewards))
+    with pytest.raises(ValueError, match='unknown settings'):
+        train_td0(model, hands, episodes=1, steps=1, bogus=1)

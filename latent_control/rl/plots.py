@@ -55,6 +55,13 @@ def _task_points(task, x):
     return x[:, 0:2]
 
 
+def _limits(ax, pts, margin=0.15):
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    pad = margin * (hi - lo).max()
+    ax.set_xlim(lo[0] - pad, hi[0] + pad)
+    ax.set_ylim(lo[1] - pad, hi[1] + pad)
+
+
 def _latent_figure(plt, task, model, name, d):
     env, _, _ = make_learner(task, model)
     g = d['grid']
@@ -77,7 +84,7 @@ def _latent_figure(plt, task, model, name, d):
     ax.contourf(A, B, hit.astype(float), levels=[0.5, 1.5], colors='k')
     if bad.any():
         ax.contour(A, B, bad.astype(float), levels=[0.5], colors='tab:red', linewidths=0.8)
-    ax.set_title(f'{name}: predictive variance (dark = high), obstacle, constraint edge')
+    ax.set_title(f'{name}: log variance (dark high), obstacle,\nconstraint edge (red)')
     ax = axes[1]
     cs = ax.contourf(A, B, V, levels=30, cmap='viridis')
     fig.colorbar(cs, ax=ax)
@@ -86,7 +93,7 @@ def _latent_figure(plt, task, model, name, d):
         p = np.asarray(p)
         ax.plot(p[:, 0], p[:, 1], 'w-', lw=1)
         ax.plot(p[0, 0], p[0, 1], 'wo', ms=3)
-    ax.set_title(f'{name}: learnt value function (trial 0), greedy paths')
+    ax.set_title(f'{name}: learnt value (trial 0),\ngreedy paths')
     ax = axes[2]
     _draw_obstacles(ax, task)
     demos = _task_points(task, task.task_space(task.effectors(task.Y)))
@@ -96,8 +103,9 @@ def _latent_figure(plt, task, model, name, d):
         ax.plot(p[:, 0], p[:, 1], '-', color='tab:green', lw=1)
     t = _task_points(task, task.target)[0]
     ax.plot(t[0], t[1], 'rx', ms=10, mew=2)
+    _limits(ax, demos)
     ax.set_aspect('equal')
-    ax.set_title(f'{name}: greedy paths in end-effector space')
+    ax.set_title(f'{name}: greedy paths,\nend-effector space')
     return fig
 
 
@@ -116,6 +124,7 @@ def _snapshot_figure(plt, task, done):
                 ax.plot(p[:, 2], p[:, 3], color=(shade, 0, 0), lw=0.8)
         t = _task_points(task, task.target)[0]
         ax.plot(t[0], t[1], 'kx', ms=10, mew=2)
+        _limits(ax, _task_points(task, task.task_space(task.effectors(task.Y))))
         ax.set_aspect('equal')
         ax.set_title(f'{name}: training trajectories (darker = earlier)')
     return fig

@@ -90,7 +90,8 @@ class TrainResult:
 
     def summary(self):
         """Return a JSON-serialisable summary."""
-        ev = {k: v for k, v in self.evaluation.items() if not isinstance(v, np.ndarray)}
+        ev = {k: v for k, v in self.evaluation.items()
+              if k not in ('paths_x', 'paths_z') and not isinstance(v, np.ndarray)}
         return {'success_rate': float(self.success_rate),
                 'reward_curve': self.reward_curve.tolist(),
                 'reward_curve_std': self.reward_curve_std.tolist(),
