@@ -40,7 +40,8 @@ prior, L316), ``bc-gplvm-<init>`` (KBR back-constraints, RBF width 3.905),
 ``tmp-gplvm-<init>`` (template prior: diagonal-line template, sigma_T^2 = 1e-3 as
 L1100 for ``interpolation``; 1e-5 for ``dmp-interpolation``, see below); ``<init>``
 in lines | random | pca | mds | isomap. Every latent method is scored with linear
-and with spline latent interpolation (``<method>/linear``, ``<method>/spline``). The optimiser budget is ``--max-iter`` L-BFGS-B iterations
+and with spline latent interpolation (``<method>/linear``, ``<method>/spline``).
+The optimiser budget is ``--max-iter`` L-BFGS-B iterations
 (the thesis: 500 conjugate-gradient steps).
 
 TmP template noise for the DMP: with the thesis's sigma_T^2 = 1e-3 the latent
