@@ -187,9 +187,12 @@ class SimDriverNode(Node):
         array = PoseArray()
         array.header.stamp = stamp
         array.header.frame_id = self.params['frame_id']
-        positions = self.robot.end_effectors(self.plant.position)
-        rotation = self.robot.pose(self.plant.position)[1] if hasattr(self.robot, 'pose') \
-            else np.eye(3)
+        if hasattr(self.robot, 'pose'):
+            flange, rotation = self.robot.pose(self.plant.position)
+            positions = flange[None, :]
+        else:
+            positions = self.robot.end_effectors(self.plant.position)
+            rotation = np.eye(3)
         quat = _quaternion(rotation)
         for pos in positions:
             pose = Pose()
