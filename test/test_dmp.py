@@ -60,6 +60,29 @@ def test_reproduces_non_uniform_sampling():
     assert _rmse(out, ref) < 2e-3
 
 
+def test_reproduces_short_demonstration():
+    # 20 samples for 40 basis functions (the LWR trajectories): the spline-sampled
+    # forcing target keeps the reproduction exact at and between the samples
+    t, Y = _demo(n=20)
+    dmp = DMP().fit(t, Y)
+    assert _rmse(dmp.rollout(), Y) < 1e-4
+    fine_t = np.linspace(0.0, 1.0, 199)
+    ref = np.c_[0.5 * np.sin(np.pi * fine_t) + fine_t,
+                0.3 * np.cos(1.5 * np.pi * fine_t) - fine_t ** 2]
+    assert _rmse(dmp.rollout(n_steps=199), ref) < 2e-3
+
+
+def test_coarse_output_steps_are_substepped():
+    t, Y = _demo()
+    dmp = DMP().fit(t, Y)
+    fine = dmp.rollout(dt=0.002, n_steps=501)
+    coarse = dmp.rollout(dt=0.05, n_steps=21)  # 2.5 basis spacings per output step
+    np.testing.assert_allclose(coarse, fine[::25], atol=5e-4)
+    dmp.reset()
+    stepped = [dmp.step(0.05) for _ in range(20)]
+    np.testing.assert_allclose(np.array(stepped), coarse[1:], atol=1e-9)
+
+
 def test_reaches_goal_also_when_modulated():
     t, Y = _demo()
     dmp = DMP().fit(t, Y)
