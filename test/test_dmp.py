@@ -2,11 +2,10 @@
 
 import math
 
+from latent_control.dmp import DMP, transition
 import numpy as np
 import pytest
 from scipy.linalg import expm
-
-from latent_control.dmp import DMP, transition
 
 
 def _demo(n=100, duration=1.0):
