@@ -181,15 +181,17 @@ def _spd_inverse_block(K):
     return out, logdet_a + logdet_s
 
 
-def spd_inverse(K, jitter=0.0):
+def spd_inverse(K, jitter=0.0, blocked=False):
     """
-    Inverse and log-determinant of a symmetric positive definite matrix, fast.
+    Inverse and log-determinant of a symmetric positive definite matrix.
 
-    Uses a 2 x 2 block Schur-complement recursion on LAPACK potrf/potri blocks (GEMM
-    does most of the work: about 1.2x faster than one potrf + potri at N = 123 and
-    1.7-1.9x at N = 200-500 on this machine) and falls back to
-    :func:`cholesky_inverse` with growing jitter when K is not numerically positive
-    definite.
+    By default one LAPACK potrf + potri (:func:`cholesky_inverse`, with growing
+    jitter when K is not numerically positive definite). ``blocked=True`` uses a
+    2 x 2 block Schur-complement recursion on potrf/potri blocks instead (GEMM does
+    most of the work: about 1.2x faster at N = 123 and 1.7-1.9x at N = 200-500 on
+    this machine) but it forms the Schur complement with an explicit inverse, which
+    loses accuracy for ill-conditioned K: in GPLVM fits with noise near 1e-7 the
+    gradient noise stopped L-BFGS-B's line search early, so the fit does not use it.
 
     Parameters
     ----------
@@ -197,6 +199,8 @@ def spd_inverse(K, jitter=0.0):
         Symmetric matrix (not modified).
     jitter : float
         Diagonal added first.
+    blocked : bool
+        Use the block recursion (see above).
 
     Returns
     -------
@@ -204,7 +208,7 @@ def spd_inverse(K, jitter=0.0):
     logdet : float
     jitter_used : float
     """
-    if jitter == 0.0 and np.isfinite(K.diagonal().sum()):
+    if blocked and jitter == 0.0 and np.isfinite(K.diagonal().sum()):
         try:
             Kinv, logdet = _spd_inverse_block(K)
             if np.isfinite(logdet):

@@ -333,14 +333,15 @@ def test_spd_inverse_blocked(N):
     Z = rng.standard_normal((N, 2))
     K = kernel_matrix(Z, KernelParams(1.0, 0.7, 0.1, 1e-3))
     K0 = K.copy()
-    Kinv, logdet, jit = spd_inverse(K)
-    np.testing.assert_array_equal(K, K0)   # input untouched
-    assert jit == 0.0
-    np.testing.assert_allclose(Kinv @ K, np.eye(N), atol=1e-8)
-    assert logdet == pytest.approx(np.linalg.slogdet(K)[1], rel=1e-10, abs=1e-8)
-    # a singular matrix falls back to the jittered Cholesky
-    Kinv, logdet, jit = spd_inverse(np.ones((N, N)))
-    assert jit > 0 and np.all(np.isfinite(Kinv))
+    for blocked in (False, True):
+        Kinv, logdet, jit = spd_inverse(K, blocked=blocked)
+        np.testing.assert_array_equal(K, K0)   # input untouched
+        assert jit == 0.0
+        np.testing.assert_allclose(Kinv @ K, np.eye(N), atol=1e-8)
+        assert logdet == pytest.approx(np.linalg.slogdet(K)[1], rel=1e-10, abs=1e-8)
+        # a singular matrix falls back to the jittered Cholesky
+        Kinv, logdet, jit = spd_inverse(np.ones((N, N)), blocked=blocked)
+        assert jit > 0 and np.all(np.isfinite(Kinv))
 
 
 def test_batched_variance_matches_dense_formula():
