@@ -22,9 +22,8 @@ import timeit
 for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
     os.environ.setdefault(_var, '1')
 
-import numpy as np  # noqa: E402
-
 from latent_control.dmp import DMP  # noqa: E402
+import numpy as np  # noqa: E402
 
 
 def curve(t):
@@ -130,8 +129,8 @@ def main(argv=None):
               f'euler: {theirs["rmse_euler"]:.4g}')
     targets = {'fit_ms': 1.0, 'rollout_1000_ms': 5.0, 'step_us': 10.0, 'rmse': 0.002}
     result['targets_met'] = {k: ours[k] < v for k, v in targets.items()}
-    print('targets met: ' + ', '.join(f'{k} < {targets[k]}: {v}'
-                                       for k, v in result['targets_met'].items()))
+    met = ', '.join(f'{k} < {targets[k]}: {v}' for k, v in result['targets_met'].items())
+    print('targets met: ' + met)
     if args.json:
         with open(args.json, 'w') as handle:
             json.dump(result, handle, indent=2)
