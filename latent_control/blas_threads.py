@@ -43,6 +43,7 @@ def set_blas_threads(n_threads):
     int
         How many loaded OpenBLAS libraries were set (0 when none is loaded yet; then
         only the environment variables take effect, for libraries loaded later).
+
     """
     n_threads = int(n_threads)
     if n_threads < 1:
@@ -73,6 +74,7 @@ def get_blas_threads():
     -------
     list of int
         One entry per loaded library that reports its count.
+
     """
     counts = []
     for path in _loaded_openblas_paths():

@@ -28,6 +28,7 @@ def config_dir():
     ------
     FileNotFoundError
         If none of the candidates exists.
+
     """
     candidates = []
     for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
@@ -55,6 +56,7 @@ def config_file(name):
     Returns
     -------
     pathlib.Path
+
     """
     path = config_dir() / name
     if not path.is_file():

@@ -19,6 +19,7 @@ class RejectedInput(ValueError):
     reason : str
         One of ``'length_mismatch'``, ``'non_finite'``, ``'unknown_name'``,
         ``'missing_name'``, ``'duplicate_name'``, ``'empty'``, ``'wrong_dimension'``.
+
     """
 
     def __init__(self, reason, detail):
@@ -35,6 +36,7 @@ class JointMap:
     ----------
     names : sequence of str
         Joint names in the order of the arrays this map produces, length D.
+
     """
 
     def __init__(self, names):
@@ -51,7 +53,7 @@ class JointMap:
 
     def index(self, names, *, allow_subset=False):
         """
-        Indices of ``names`` in this map.
+        Return the indices of ``names`` in this map.
 
         Parameters
         ----------
@@ -68,6 +70,7 @@ class JointMap:
         ------
         RejectedInput
             On unknown, duplicate or (without ``allow_subset``) missing names.
+
         """
         if len(names) == 0:
             raise RejectedInput('empty', 'no joint names')
@@ -105,6 +108,7 @@ class JointMap:
         ------
         RejectedInput
             On mismatched lengths, non-finite values or bad names.
+
         """
         if len(names) != len(values):
             raise RejectedInput(
@@ -131,5 +135,6 @@ def latent_names(latent_dim):
     Returns
     -------
     list of str
+
     """
     return [f'latent_{i}' for i in range(int(latent_dim))]

@@ -27,6 +27,7 @@ class DomainLease:
     ----------
     domain_id : int
         The leased id, in ``[FIRST_ID, LAST_ID]``.
+
     """
 
     def __init__(self, domain_id, handle):
@@ -72,6 +73,7 @@ def acquire_domain_id(rng=None):
     ------
     RuntimeError
         If every id in ``[FIRST_ID, LAST_ID]`` is held by another process.
+
     """
     rng = rng or random.Random()
     ids = list(range(FIRST_ID, LAST_ID + 1))

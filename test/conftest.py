@@ -1,20 +1,17 @@
 """
-Fixtures shared by every test: one ROS domain per test, in-process nodes on a private
-context, and real node processes started through their console scripts.
+Fixtures shared by every test.
+
+One ROS domain per test, in-process nodes on a private context, and real node
+processes started through their console scripts.
 """
 
 import os
-from pathlib import Path
-import sys
 
-import pytest
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from harness import (  # noqa: E402 - the test directory is not a package
+# pytest puts this directory on sys.path (rootdir conftest, prepend import mode).
+from harness import (
     FAST_DISCOVERY_PROFILE, LaunchedNode, ros_args, RosTestContext, write_params_file)
-
-from latent_control.ros_domains import acquire_domain_id  # noqa: E402
+from latent_control.ros_domains import acquire_domain_id
+import pytest
 
 
 @pytest.fixture
@@ -39,7 +36,7 @@ def ros_domain(monkeypatch):
 
 @pytest.fixture
 def ros_context(ros_domain):
-    """A :class:`harness.RosTestContext` in this test's domain, shut down afterwards."""
+    """Yield a :class:`harness.RosTestContext` in this test's domain, shut down afterwards."""
     ctx = RosTestContext(ros_domain)
     try:
         yield ctx
@@ -50,9 +47,10 @@ def ros_context(ros_domain):
 @pytest.fixture
 def launch_node(ros_domain, tmp_path):
     """
-    Start nodes as subprocesses: ``launch_node(executable, params_file=None, params=None,
-    remaps=None, name=None, extra_args=())`` returns a :class:`harness.LaunchedNode`.
+    Start nodes as subprocesses through their console scripts.
 
+    The fixture is a function ``launch_node(executable, params_file=None, params=None,
+    remaps=None, name=None, extra_args=())`` returning a :class:`harness.LaunchedNode`.
     Every process started here is stopped (SIGINT, then SIGKILL) at teardown.
     """
     launched = []
@@ -76,7 +74,12 @@ def launch_node(ros_domain, tmp_path):
 
 @pytest.fixture
 def params_file(tmp_path):
-    """``params_file(params, node='/**', name='params.yaml')`` writes a ROS 2 params YAML."""
+    """
+    Write ROS 2 parameter YAML files into the test's temporary directory.
+
+    The fixture is a function ``params_file(params, node='/**', name='params.yaml')``
+    returning the path.
+    """
     def write(params, node='/**', name='params.yaml'):
         return write_params_file(tmp_path / name, params, node)
     return write

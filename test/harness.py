@@ -46,6 +46,7 @@ def wait_until(predicate, timeout, what, period=0.01):
     -------
     object
         The first truthy value of ``predicate()``.
+
     """
     deadline = time.monotonic() + timeout
     while True:
@@ -91,6 +92,7 @@ class Collector:
         -------
         list
             The matching messages received so far.
+
         """
         def matching():
             msgs = self.snapshot()
@@ -120,6 +122,7 @@ class RosTestContext:
     ----------
     domain_id : int
         The ROS domain of this test.
+
     """
 
     def __init__(self, domain_id):
@@ -189,6 +192,7 @@ class RosTestContext:
         ------
         TimeoutError
             If the service does not appear, or does not answer, within ``timeout``.
+
         """
         client = self.helper.create_client(srv_type, service)
         try:
@@ -241,6 +245,7 @@ def ros_args(params_file=None, params=None, remaps=None, name=None):
     Parameters
     ----------
     params_file : path or None
+        A ROS 2 parameters YAML file.
     params : dict or None
         ``name -> value``; values are written as YAML (strings quoted).
     remaps : dict or None
@@ -251,6 +256,7 @@ def ros_args(params_file=None, params=None, remaps=None, name=None):
     Returns
     -------
     list of str
+
     """
     args = ['--ros-args']
     if name:
@@ -284,6 +290,7 @@ def write_params_file(path, params, node='/**'):
     Parameters
     ----------
     path : path
+        Where to write.
     params : dict
         ``name -> value`` for one node, or ``{node_name: {name: value}}`` when
         ``node`` is None.
@@ -293,6 +300,7 @@ def write_params_file(path, params, node='/**'):
     Returns
     -------
     pathlib.Path
+
     """
     path = Path(path)
     if node is None:
@@ -317,6 +325,7 @@ class LaunchedNode:
         The child's environment (the test's, with its ROS domain).
     log_path : path
         File receiving the child's stdout and stderr.
+
     """
 
     def __init__(self, executable, args, env, log_path):
@@ -368,6 +377,7 @@ class LaunchedNode:
         -------
         int
             The exit code.
+
         """
         if self.alive():
             try:

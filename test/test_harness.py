@@ -2,13 +2,12 @@
 
 import os
 
+from harness import ros_args, wait_until, write_params_file
+from latent_control.ros_domains import acquire_domain_id, FIRST_ID, LAST_ID
 import pytest
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 import yaml
-
-from harness import ros_args, wait_until, write_params_file
-from latent_control.ros_domains import acquire_domain_id, FIRST_ID, LAST_ID
 
 
 def test_domain_leases_are_exclusive(tmp_path, monkeypatch):

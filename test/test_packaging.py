@@ -1,6 +1,8 @@
 """
-The `ros2 run` layout: a colcon build of the package (colcon and ament-package from
-PyPI) installs every executable, the ament index marker and the config files.
+The `ros2 run` layout, proven with a real colcon build.
+
+A colcon build of the package (colcon and ament-package from PyPI) installs every
+executable, the ament index marker and the config files.
 """
 
 import configparser

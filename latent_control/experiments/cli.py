@@ -12,10 +12,9 @@ import pkgutil
 import sys
 import time
 
-import numpy as np
-
-import latent_control.experiments as experiments_pkg
 from latent_control.blas_threads import set_blas_threads
+import latent_control.experiments as experiments_pkg
+import numpy as np
 
 
 def _json_default(value):
@@ -34,6 +33,7 @@ def build_parser():
     Returns
     -------
     argparse.ArgumentParser
+
     """
     parser = argparse.ArgumentParser(
         prog='latent-control-experiment',

@@ -27,6 +27,7 @@ def save_figure(fig, directory, name):
     -------
     str
         The written path.
+
     """
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)

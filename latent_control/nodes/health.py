@@ -1,6 +1,8 @@
 """
-Health reporting shared by every node: rejection counters, ``/diagnostics`` and the
-JSON ``~/status`` topic (transient-local, so a late subscriber gets the latest).
+Health reporting shared by every node.
+
+Rejection counters, ``/diagnostics`` and the JSON ``~/status`` topic (transient-local,
+so a late subscriber gets the latest).
 """
 
 import json
@@ -32,6 +34,7 @@ class Health:
         Seconds between periodic ``/diagnostics`` messages.
     warn_throttle : float
         Minimum seconds between two logged warnings for the same rejection reason.
+
     """
 
     def __init__(self, node, *, period=1.0, warn_throttle=2.0):
@@ -62,7 +65,7 @@ class Health:
         """Add ``increment`` to the named counter."""
         self.counters[name] = self.counters.get(name, 0) + increment
 
-    def set(self, level, message, publish=True, **fields):
+    def set(self, level, message, publish=True, **fields):  # noqa: A003 - reads as health.set
         """Set level (OK/WARN/ERROR), message and extra status fields."""
         self.level = level
         self.message = str(message)

@@ -17,13 +17,18 @@ def joint_state(names, positions, stamp=None, velocities=None):
     Parameters
     ----------
     names : sequence of str, length D
+        Joint (or latent axis) names.
     positions : array_like, shape (D,)
+        Positions, radians (or latent units).
     stamp : builtin_interfaces.msg.Time or None
+        Header stamp; None leaves it zero.
     velocities : array_like, shape (D,), or None
+        Optional rates.
 
     Returns
     -------
     sensor_msgs.msg.JointState
+
     """
     msg = JointState()
     if stamp is not None:

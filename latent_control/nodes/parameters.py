@@ -53,7 +53,9 @@ def declare_parameters(node, specs):
     Parameters
     ----------
     node : rclpy.node.Node
+        The node to declare on.
     specs : sequence of Param
+        The node's parameter table.
 
     Returns
     -------
@@ -64,6 +66,7 @@ def declare_parameters(node, specs):
     ------
     ValueError
         If a value is outside ``choices`` or below ``minimum``.
+
     """
     values = {}
     for spec in specs:

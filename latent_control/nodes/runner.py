@@ -21,6 +21,7 @@ def run_node(node_class, args=None):
     -------
     int
         Process exit code (0 on a clean shutdown, 1 if the node failed to start).
+
     """
     rclpy.init(args=sys.argv if args is None else args)
     node = None
