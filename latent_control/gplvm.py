@@ -53,6 +53,12 @@ Sparse approximations are a separate class (:mod:`latent_control.sparse_gplvm`,
 SPARSE owner); :func:`make_model` is the dispatch point (``sparse=None`` builds a
 GPLVM, anything else the sparse class) and :func:`load_model` loads either kind.
 
+Threads: run with one BLAS thread (``OMP_NUM_THREADS=1`` before numpy is imported, or
+:func:`latent_control.blas_threads.set_blas_threads(1)`), as the nodes do. On this
+2-core machine shared with other processes the 500-evaluation bimanual fit took
+0.34 s single-threaded and 0.51 s with default threading (GPy: 2.1 s and 2.6 s);
+the O(N^3) work at these sizes is too small to gain from a second thread.
+
 Units: the likelihood and the predictive variance are in normalised data units
 (each joint centred and scaled to unit std, ``normalise=True``); ``decode`` returns
 means in the units of Y (multiply the variance by ``scale_**2`` for per-joint units).
