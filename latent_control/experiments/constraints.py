@@ -14,8 +14,11 @@ percentage kept (thesis: bimanual joint space GPLVM 61.0 +- 6.2 % vs PCA
 
 Also (Table 5.3 top) the reconstruction RMSE x 100 (joint units, rad) of 1000
 fresh constraint-keeping postures (``make_demonstrations(task, seed=10**6,
-n=1000)``): encode (GPLVM: the ``gp`` encoder, PCA: projection), decode, compare
-(thesis: JS PCA 3.25, GPLVM 0.80; KUKA PCA 5.74, GPLVM 0.14).
+n=1000)``): encode (GPLVM: the ``ml`` and the ``gp`` encoders, keys
+``gplvm[ml]``, ``gplvm[gp]``; PCA: projection, ``pca[linear]``), decode,
+compare (thesis: JS PCA 3.25, GPLVM 0.80; KUKA PCA 5.74, GPLVM 0.14), with the
+median per-posture RMSE next to it (a few test postures lie outside the
+demonstrated region and dominate the mean).
 
 GPLVM settings: ch. 5 used the SE + white kernel with PCA initialisation; the
 model here is ``GPLVM(2, init='pca')`` with its defaults (SE + bias + white,
@@ -40,6 +43,8 @@ THESIS = {
 }
 MODELS = {'gplvm': {}}
 VARIANTS = {'gplvm_no_prior': {'latent_prior': False}}
+#: Encoders used for the reconstruction RMSE (the thesis does not say which).
+RMSE_ENCODERS = ('ml', 'gp')
 
 
 def constraint_fraction(model, task, rng, *, n_samples=1000, tolerance=None):
@@ -78,9 +83,9 @@ def constraint_fraction(model, task, rng, *, n_samples=1000, tolerance=None):
     return float(np.mean(ok)), samples, ok
 
 
-def reconstruction_rmse(model, Y_test, method='gp'):
+def reconstruction_rmse(model, Y_test, method='ml'):
     """
-    RMSE (units of Y) of encoding then decoding test postures.
+    RMSE (units of Y) of encoding then decoding test postures, and the median per posture.
 
     Parameters
     ----------
@@ -93,12 +98,17 @@ def reconstruction_rmse(model, Y_test, method='gp'):
 
     Returns
     -------
-    float
+    rmse : float
+        Over all postures and joints.
+    median : float
+        Median over postures of the per-posture RMSE (robust to the few test
+        postures outside the demonstrated region).
 
     """
     Z = model.encode(Y_test, method=method)
     Y_hat, _ = model.decode(Z)
-    return float(np.sqrt(np.mean((Y_hat - Y_test) ** 2)))
+    err = (Y_hat - Y_test) ** 2
+    return float(np.sqrt(np.mean(err))), float(np.median(np.sqrt(np.mean(err, axis=1))))
 
 
 def run_task(task, *, trials=20, seed=0, n_samples=1000, max_iter=500, n_test=1000,
@@ -137,7 +147,7 @@ def run_task(task, *, trials=20, seed=0, n_samples=1000, max_iter=500, n_test=10
     models = MODELS if models is None else models
     names = ['pca'] + list(models)
     percent = {name: [] for name in names}
-    rmse = {name: [] for name in names}
+    rmse = {}
     seconds = {name: 0.0 for name in names}
     Y_test = None
     if n_test:
@@ -156,7 +166,9 @@ def run_task(task, *, trials=20, seed=0, n_samples=1000, max_iter=500, n_test=10
             frac, samples, ok = constraint_fraction(model, task, rng, n_samples=n_samples)
             percent[name].append(100.0 * frac)
             if Y_test is not None:
-                rmse[name].append(100.0 * reconstruction_rmse(model, Y_test))
+                for method in (('linear',) if name == 'pca' else RMSE_ENCODERS):
+                    value, median = reconstruction_rmse(model, Y_test, method=method)
+                    rmse.setdefault((name, method), []).append((100.0 * value, 100.0 * median))
             seconds[name] += time.perf_counter() - start
             if keep_examples and trial == 0:
                 examples[name] = {'model': model, 'samples': samples, 'ok': ok,
@@ -170,9 +182,11 @@ def run_task(task, *, trials=20, seed=0, n_samples=1000, max_iter=500, n_test=10
         vals = np.array(percent[name])
         result['percent_kept'][name] = {'mean': float(vals.mean()), 'std': float(vals.std()),
                                         'min': float(vals.min()), 'max': float(vals.max())}
-        if rmse[name]:
-            r = np.array(rmse[name])
-            result['rmse_x100'][name] = {'mean': float(r.mean()), 'std': float(r.std())}
+    for (name, method), values in rmse.items():
+        r = np.array(values)
+        result['rmse_x100'][f'{name}[{method}]'] = {
+            'mean': float(r[:, 0].mean()), 'std': float(r[:, 0].std()),
+            'median_posture': float(np.median(r[:, 1]))}
     if keep_examples:
         result['_examples'] = examples
     return result
