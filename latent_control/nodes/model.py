@@ -23,7 +23,8 @@ Topics
   the grid covers the latent points' bounding box plus ``map_margin`` on each side
   in ``map_cells`` x ``map_cells`` square cells (x = ``latent_0``, y = ``latent_1``;
   for Q > 2 the slice through the mean of the other coordinates; not published
-  for Q = 1); each cell holds ``round(100 * min(var / max_variance, 1))``, so 100
+  for Q = 1); each cell holds ``round(100 * min(v / max_variance, 1))`` with ``v``
+  the variance the gate uses (see ``variance_relative``), so 100
   ("occupied", black in RViz's map scheme) is exactly where the variance gate
   refuses commands and 0 is where the model is certain. The markers show keyframes
   as a sphere list (namespace ``keyframes``) and each sequence as a line strip
@@ -55,9 +56,11 @@ first, 0 = their median length), ``sparse_inducing`` (0 = full GPLVM, else the
 number of inducing points of the sparse model), ``warm_start`` (true: a data set
 that grew is fitted from the current model's latent points for the postures it
 already had and the encoder's points for the new ones; false: from ``init``),
-``encoder`` (``gp`` | ``ml`` | ``gp+ml`` | ``ll``), ``max_variance`` (predictive
-variance gate, normalised data units: the GP prior variance far from data is about
-the kernel variance, ~1), ``command_format``, ``joints`` (output joints and their
+``encoder`` (``gp`` | ``ml`` | ``gp+ml`` | ``ll``), ``max_variance`` (0.5) and
+``variance_relative`` (true): the gate compares ``max_variance`` with the predictive
+variance divided by the prior variance ``k(z, z)`` (signal variance + bias: 0 on the
+data, -> 1 far from it), or with the raw predictive variance (normalised data
+units) when false, ``command_format``, ``joints`` (output joints and their
 order; default the model's), ``trajectory_time``, ``latent_frame``, ``map_cells``,
 ``map_margin``, ``threads`` (BLAS threads of this process, default 1; see
 :mod:`latent_control.blas_threads`).
@@ -114,8 +117,10 @@ PARAMS = (
           minimum=0),
     Param('warm_start', True, 'Start a fit on a grown data set from the current model.'),
     Param('encoder', 'gp', 'Encoder of joint_states -> latent_state.', choices=ENCODER_CHOICES),
-    Param('max_variance', 0.5, 'Largest predictive variance (normalised units) for which a '
-          'joint command is sent.', minimum=0.0),
+    Param('max_variance', 0.5, 'Largest predictive variance for which a joint command is '
+          'sent (a fraction of the prior variance when variance_relative).', minimum=0.0),
+    Param('variance_relative', True, 'Gate on the predictive variance divided by the prior '
+          'variance k(z, z) (0 on the data, -> 1 far away) instead of the raw variance.'),
     Param('command_format', 'joint_state', 'Message type of joint_command.',
           choices=COMMAND_FORMATS),
     Param('joints', [], 'Output joints and their order (default: the model joints).',
@@ -240,8 +245,22 @@ def latent_grid(latent, cells, margin, rest=None):
 
 
 def batched_variance(model, Z, batch=2000):
-    """Predictive variance (M,) of ``model`` at ``Z`` (M, Q), in batches."""
+    """Return the predictive variance (M,) of ``model`` at ``Z`` (M, Q), in batches."""
     return np.concatenate([model.decode(Z[i:i + batch])[1] for i in range(0, len(Z), batch)])
+
+
+def prior_variance(model):
+    """
+    Return the prior variance ``k(z, z)`` of a fitted model (normalised data units).
+
+    It is the predictive variance far from the data (signal variance + bias), the
+    scale the variance gate divides by when ``variance_relative`` is set.
+    """
+    kernel = getattr(model, 'kernel_', None)
+    if kernel is None:
+        return 1.0
+    value = float(kernel.variance) + float(getattr(kernel, 'bias', 0.0))
+    return value if value > 0 else 1.0
 
 
 def fit_model(data, *, latent_dim, init, max_iter, seed, template_prior, sequence_length,
@@ -352,6 +371,7 @@ class _Served:
         self.output_index = JointMap(joint_names).index(self.output_joints, allow_subset=True)
         self.stamp = stamp
         self.version = version
+        self.prior_variance = prior_variance(model)
 
 
 def model_joint_names(model):
@@ -426,7 +446,8 @@ class ModelNode(Node):
             'model_version': self.version, 'model_stamp': s.stamp if s else None,
             'fitting': self._fit_thread is not None and self._fit_thread.is_alive(),
             'encoder': self.params['encoder'], 'command_format': self.params['command_format'],
-            'max_variance': self.params['max_variance'], 'last_fit': self.last_fit,
+            'max_variance': self.params['max_variance'],
+            'variance_relative': self.params['variance_relative'], 'last_fit': self.last_fit,
             'load_error': self.load_error,
         }
         if s is not None:
@@ -472,6 +493,8 @@ class ModelNode(Node):
             cells = self.params['map_cells']
             origin, resolution, grid = latent_grid(Z, cells, self.params['map_margin'])
             var = batched_variance(model, grid)
+            if self.params['variance_relative']:
+                var = var / served.prior_variance
             gate = max(self.params['max_variance'], 1e-12)
             values = np.rint(100.0 * np.minimum(var / gate, 1.0)).astype(np.int8)
             msg = OccupancyGrid()
@@ -543,10 +566,11 @@ class ModelNode(Node):
             self.health.reject('latent_command', exc.reason, exc.detail)
             return
         mean, var = s.model.decode(z[None, :])
-        if not var[0] <= self.params['max_variance']:
+        gated = var[0] / s.prior_variance if self.params['variance_relative'] else var[0]
+        if not gated <= self.params['max_variance']:
             self.health.count('variance_rejections')
             self.health.reject('latent_command', 'variance',
-                               f'predictive variance {var[0]:.3g} > {self.params["max_variance"]}')
+                               f'predictive variance {gated:.3g} > {self.params["max_variance"]}')
             return
         q = mean[0, s.output_index]
         if not np.all(np.isfinite(q)):

@@ -23,8 +23,8 @@ Services (``std_srvs/Trigger``)
   (``td0``) or no demonstration sequence ``demo_index`` (``dmp``), or when running.
 - ``~/stop``: stop (fails when not running). A run also ends by itself when it
   reaches its goal (``dmp``: within ``goal_tolerance`` latent units after the movement's
-  duration; ``td0``: within
-  the task's success radius in task space, judged on the decoded latent state),
+  duration; ``td0``: within the task's success radius in task space, judged on the
+  decoded latent point each step starts from),
   when it times out (``timeout`` s; 0: 3 x the DMP duration / tau, or the task's
   steps x dt), and the result goes into ``~/status`` (``last_run``).
 - ``~/train``: TD(0) training in simulation (:func:`latent_control.rl.training.
@@ -39,13 +39,18 @@ Parameters
 ----------
 ``model_path``, ``mode`` (``dmp`` | ``td0``), ``rate`` (Hz), ``tau``, ``duration``
 (s of the demonstration at tau = 1), ``demo_index``, ``goal_tolerance``, ``timeout``,
-``closed_loop`` (DMP continues from the measured latent state each step; default
-false: it integrates its own state, the attractor still pulls any start to the goal;
-a new goal during a run restarts the DMP from its current point and velocity),
+``closed_loop`` (default false: both controllers integrate their own commanded
+latent state, as TD(0) training with perfect tracking does, and the measured latent
+state only sets the start (and, for the DMP, decides ``reached``); true: every step
+continues from the measured latent state, the loop of thesis Fig. 5.6, which needs
+an accurate encoder: with ``gp`` on ``bimanual_arms`` (latent error up to 0.56 on the
+training postures) the greedy policy wandered off, while ``ml`` is exact but takes
+~10-25 ms per posture; a new goal during a DMP run restarts it from its current
+point and velocity),
 ``task`` (``bimanual_arms`` | ``bimanual_hands`` | ``lwr_plane``), ``value_path``,
-``max_variance``, ``encoder``, ``model_status_topic``, ``threads``, and the TD(0)
-settings ``episodes``, ``steps``, ``trials``, ``alpha``, ``gamma``, ``beta``,
-``dt`` (0: the task's value), ``seed``, ``tracking`` (``perfect`` | ``first_order``).
+``max_variance`` and ``variance_relative`` (as the model node's), ``encoder``,
+``model_status_topic``, ``threads``, and the TD(0) settings ``episodes``, ``steps``,
+``trials``, ``alpha``, ``gamma``, ``beta``, ``dt`` (0: the task's value), ``seed``, ``tracking`` (``perfect`` | ``first_order``).
 
 """
 
@@ -58,7 +63,7 @@ import time
 from latent_control.blas_threads import set_blas_threads
 from latent_control.joint_map import JointMap, latent_names, RejectedInput
 from latent_control.nodes.health import ERROR, Health, OK, STATUS_QOS, WARN
-from latent_control.nodes.model import load_model, read_joint_names
+from latent_control.nodes.model import load_model, prior_variance, read_joint_names
 from latent_control.nodes.parameters import declare_parameters, Param
 from latent_control.nodes.runner import run_node
 import numpy as np
@@ -88,7 +93,9 @@ PARAMS = (
     Param('task', 'bimanual_arms', 'TD(0) task.', choices=TASKS),
     Param('value_path', 'value.npz', 'Value function file of ~/train and td0 mode.'),
     Param('max_variance', 0.5, 'Largest predictive variance of a latent command that is '
-          'sent.', minimum=0.0),
+          'sent (a fraction of the prior variance when variance_relative).', minimum=0.0),
+    Param('variance_relative', True, 'Gate on the predictive variance divided by the '
+          'prior variance k(z, z), as the model node does.'),
     Param('encoder', 'gp', 'Encoder of ~/goal postures.', choices=('gp', 'ml', 'gp+ml', 'll')),
     Param('model_status_topic', 'model/status', 'Status topic of the model node.'),
     Param('threads', 1, 'BLAS/OpenMP threads of this process.', minimum=1),
@@ -279,6 +286,7 @@ class PolicyNode(Node):
         self.latent_map = None
         self.model_version = None
         self.model_stamp = None
+        self.prior_variance = 1.0
         self.model_error = None
         self.controller = None  # TD0Controller
         self.value_error = None
@@ -325,6 +333,7 @@ class PolicyNode(Node):
         q = int(model.latent_.shape[1])
         names = names or [f'joint_{i}' for i in range(np.asarray(model.mean_).shape[0])]
         self.model, self.joint_map, self.model_stamp = model, JointMap(names), stamp
+        self.prior_variance = prior_variance(model)
         self.latent_map = JointMap(latent_names(q))
         self.model_error = None
         self.get_logger().info(f'loaded model {path} (N={model.latent_.shape[0]}, Q={q})')
@@ -479,8 +488,9 @@ class PolicyNode(Node):
             run['distance'] = dist
             done = dmp.time * dmp.tau >= dmp.duration_ and dist <= self.params['goal_tolerance']
         else:
-            z_cmd = self.controller.next_point(z_meas)
-            y, _ = self.model.decode(z_meas)
+            z_from = z_meas if self.params['closed_loop'] else run['last']
+            z_cmd = self.controller.next_point(z_from)
+            y, _ = self.model.decode(z_from)
             task = run['task']
             dist = float(task.distance(task.task_space(task.effectors(y)))[0])
             run['distance'] = dist
@@ -493,6 +503,8 @@ class PolicyNode(Node):
             self._finish('timeout')
             return
         var = float(self.model.decode(z_cmd)[1][0])
+        if self.params['variance_relative']:
+            var /= self.prior_variance
         if var > self.params['max_variance']:
             run['rejected'] += 1
             self.health.count('variance_rejections')
@@ -504,6 +516,8 @@ class PolicyNode(Node):
         out.name = self.latent_map.names
         out.position = z_cmd.tolist()
         self.command_pub.publish(out)
+        if run['mode'] == 'td0':
+            run['last'] = z_cmd
         run['sent'] += 1
         self.health.count('commands')
 
@@ -546,8 +560,8 @@ class PolicyNode(Node):
             else:
                 from latent_control.rl.tasks import make_task
                 task = make_task(p['task'])
-                run.update(task=task, timeout=p['timeout'] or task.steps * self.controller.dt
-                           + 1.0)
+                timeout = p['timeout'] or task.steps * self.controller.dt + 1.0
+                run.update(task=task, last=z0, timeout=timeout)
         except (ValueError, RuntimeError) as exc:
             response.message = str(exc)
             return response
