@@ -50,7 +50,8 @@ point and velocity),
 ``task`` (``bimanual_arms`` | ``bimanual_hands`` | ``lwr_plane``), ``value_path``,
 ``max_variance`` and ``variance_relative`` (as the model node's), ``encoder``,
 ``model_status_topic``, ``threads``, and the TD(0) settings ``episodes``, ``steps``,
-``trials``, ``alpha``, ``gamma``, ``beta``, ``dt`` (0: the task's value), ``seed``, ``tracking`` (``perfect`` | ``first_order``).
+``trials``, ``alpha``, ``gamma``, ``beta``, ``dt`` (0: the task's value), ``seed``,
+``tracking`` (``perfect`` | ``first_order``).
 
 """
 
