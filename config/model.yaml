@@ -13,6 +13,7 @@
     warm_start: true
     encoder: gp
     max_variance: 0.5
+    variance_relative: true
     command_format: joint_state
     trajectory_time: 0.1
     latent_frame: latent

@@ -13,6 +13,7 @@
     task: bimanual_arms
     value_path: value.npz
     max_variance: 0.5
+    variance_relative: true
     encoder: gp
     model_status_topic: model/status
     threads: 1
