@@ -3,7 +3,9 @@ Benchmark latent_control.dmp.DMP against movement_primitives 0.9.1 in the same r
 
 Both learn a smooth 2-D demonstration of 100 samples over 1 s with 40 basis
 functions per dimension (a_v = 25, b_v = 25/4 in both). Measured: learning
-(``fit`` / ``imitate``), an open-loop rollout at the demonstration's sampling
+(``fit`` / ``imitate``; latent_control caches the linear map from samples to
+weights per sample-time grid, so the first fit on a new grid is reported too), an
+open-loop rollout at the demonstration's sampling
 (100 samples) and over 1,000 steps (``rollout`` / ``open_loop``), one closed-loop
 ``step``, and the reproduction RMSE on the demonstration (movement_primitives with
 its default RK4 step and with Euler). Prints a table and the ratios
@@ -22,7 +24,7 @@ import timeit
 for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
     os.environ.setdefault(_var, '1')
 
-from latent_control.dmp import DMP  # noqa: E402
+from latent_control.dmp import _FIT_MAPS, DMP  # noqa: E402
 import numpy as np  # noqa: E402
 
 
@@ -50,13 +52,18 @@ def rmse(a, b):
 
 def bench_ours(t, Y):
     """Measure latent_control.dmp.DMP."""
+    def cold_fit():
+        _FIT_MAPS.clear()
+        return DMP(n_basis=40).fit(t, Y)
+
+    res = {'fit_cold_ms': 1e3 * best_seconds(cold_fit, 20)}
     dmp = DMP(n_basis=40).fit(t, Y)
-    res = {
+    res.update({
         'fit_ms': 1e3 * best_seconds(lambda: DMP(n_basis=40).fit(t, Y), 200),
         'rollout_100_ms': 1e3 * best_seconds(lambda: dmp.rollout(), 200),
         'rollout_1000_ms': 1e3 * best_seconds(lambda: dmp.rollout(n_steps=1001), 100),
         'rmse': rmse(dmp.rollout(), Y),
-    }
+    })
 
     def run_steps():
         dmp.reset()
@@ -110,7 +117,9 @@ def main(argv=None):
     t, Y = demo()
     ours = bench_ours(t, Y)
     theirs = bench_mp(t, Y)
+    theirs_cold = None if theirs is None else dict(theirs, fit_cold_ms=theirs['fit_ms'])
     rows = [('fit / imitate [ms]', 'fit_ms'),
+            ('first fit on a new grid [ms]', 'fit_cold_ms'),
             ('rollout 100 samples [ms]', 'rollout_100_ms'),
             ('rollout 1000 steps [ms]', 'rollout_1000_ms'),
             ('one step [us]', 'step_us'),
@@ -118,10 +127,10 @@ def main(argv=None):
     result = {'latent_control': ours, 'movement_primitives': theirs, 'ratios': {}}
     print(f'{"measure":28s} {"latent_control":>15s} {"movement_prim.":>15s} {"ratio":>8s}')
     for label, key in rows:
-        other = '' if theirs is None else f'{theirs[key]:15.4g}'
+        other = '' if theirs is None else f'{theirs_cold[key]:15.4g}'
         ratio = ''
         if theirs is not None:
-            result['ratios'][key] = theirs[key] / ours[key]
+            result['ratios'][key] = theirs_cold[key] / ours[key]
             ratio = f'{result["ratios"][key]:8.1f}'
         print(f'{label:28s} {ours[key]:15.4g} {other:>15s} {ratio:>8s}')
     if theirs is not None:

@@ -47,9 +47,12 @@ import math
 
 import numpy as np
 from scipy.interpolate import CubicSpline
+from scipy.linalg import cho_factor, cho_solve
 from scipy.signal import fftconvolve
 
 __all__ = ['DMP', 'transition', 'transition_arrays', 'basis_centres_widths']
+
+_FIT_MAPS = {}  # (sample-time grid, settings) -> weights map, shared by all instances
 
 
 def basis_centres_widths(n_basis, a_xi, overlap=0.5):
@@ -318,17 +321,8 @@ class DMP:
                 rot = _equalising_rotation(d)
         Yw = Y @ rot.T
         v0w = (Yw[1] - Yw[0]) / s[1]
-        end = 'not-a-knot' if t.size >= 4 else (2, np.zeros(q))
-        spline = CubicSpline(s, Yw, axis=0, bc_type=((1, v0w), end))
-        n_fit = max(t.size, self.fit_points_per_basis * self.n_basis)
-        s_fit = np.linspace(0.0, 1.0, n_fit)
-        y_fit, v, acc = spline(s_fit), spline(s_fit, 1), spline(s_fit, 2)
+        self.weights_ = self._fit_map(s) @ Yw
         gw = Yw[-1]
-        target = acc - self.a_v * (self.b_v * (gw - y_fit) - v)
-        B = self.forcing_basis(s_fit)
-        gram = B.T @ B
-        gram[np.diag_indices_from(gram)] += self.reg * np.trace(gram) / self.n_basis
-        self.weights_ = np.linalg.solve(gram, B.T @ target)
         self.rotation_ = rot
         self.y0_, self.goal_ = y0, goal
         self.v0_ = (Y[1] - Y[0]) / (t[1] - t[0])
@@ -345,6 +339,36 @@ class DMP:
         self._fitted = True
         self._running = False
         return self
+
+    def _fit_map(self, s):
+        """
+        Return the linear map L (n_basis, T) from demonstration samples to weights.
+
+        The spline, its derivatives, the target forcing and the ridge regression are
+        all linear in the samples (the start velocity too), so ``weights = L @ Y``;
+        L depends only on the normalised sample times ``s`` and the settings; the last
+        32 maps are cached for all instances.
+        """
+        key = (s.tobytes(), self.n_basis, self.a_v, self.b_v, self.a_xi, self.overlap,
+               self.reg, self.fit_points_per_basis)
+        if key in _FIT_MAPS:
+            return _FIT_MAPS[key]
+        n = s.size
+        eye = np.eye(n)
+        end = 'not-a-knot' if n >= 4 else (2, np.zeros(n))
+        spline = CubicSpline(s, eye, axis=0, bc_type=((1, (eye[1] - eye[0]) / s[1]), end))
+        n_fit = max(n, self.fit_points_per_basis * self.n_basis)
+        s_fit = np.linspace(0.0, 1.0, n_fit)
+        y_fit, v, acc = spline(s_fit), spline(s_fit, 1), spline(s_fit, 2)
+        target = acc - self.a_v * (self.b_v * (eye[-1] - y_fit) - v)
+        B = self.forcing_basis(s_fit)
+        gram = B.T @ B
+        gram[np.diag_indices_from(gram)] += self.reg * np.trace(gram) / self.n_basis
+        fit_map = cho_solve(cho_factor(gram), B.T @ target)
+        if len(_FIT_MAPS) >= 32:
+            _FIT_MAPS.pop(next(iter(_FIT_MAPS)))
+        _FIT_MAPS[key] = fit_map
+        return fit_map
 
     # ---------------------------------------------------------------- helpers
     def _check_fitted(self):
