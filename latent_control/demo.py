@@ -543,6 +543,7 @@ def scenario_bimanual_arms(sc):
             raise StageFailed(f'policy/start failed: {message}')
         run = sc.wait_run(previous, timeout=60)
         previous = run
+        time.sleep(0.3)  # the driver settles on the last command (time constant 0.02 s)
         states = sc.client.stop_recording('/joint_states')
         latent = sc.client.stop_recording('/latent_state')
         q = np.array([_ordered(m, names) for m in states]) if states else sc.posture(names)[None]
