@@ -21,7 +21,8 @@ Both sides are single-threaded (``OMP_NUM_THREADS=1``) unless stated. Measured:
 6. Threads: the bimanual fit in subprocesses with default BLAS threading and with
    one thread.
 
-Prints a table (ratios are GPy / latent_control: > 1 means we are faster) and
+Times are the best of interleaved repeats (the machine is shared). Prints a table
+(ratios are GPy / latent_control: > 1 means we are faster) and
 ``--json PATH`` writes every figure. GPy is a benchmark-only dependency
 (``pip install GPy==1.15.0``); without it only latent_control is measured.
 ``--quick`` runs a reduced version (fewer repeats, N up to 500).
@@ -128,24 +129,25 @@ def bench_agreement_and_fit(name, Yn, repeats):
     res = {'N': int(Yn.shape[0]), 'D': int(Yn.shape[1])}
     m0 = ours(Z0).fit(Yn, max_iter=0)
     res['ours_ll_init'] = m0.log_likelihood(include_priors=False)
-    times = []
-    for _ in range(repeats):
-        m, t = wall(lambda: ours(Z0).fit(Yn, max_iter=500, max_fun=500))
-        times.append(t)
-    res['ours_fit_s'] = float(np.median(times))
-    res['ours_ll_final'] = m.log_likelihood(include_priors=False)
-    res['ours_n_fev'] = m.n_fev_
     if GPy is not None:
         g = quiet(lambda: gpy_model(Yn, Z0))
         res['gpy_ll_init'] = float(g.log_likelihood())
         res['ll_rel_diff'] = abs(res['gpy_ll_init'] - res['ours_ll_init']) / abs(
             res['gpy_ll_init'])
-        gtimes = []
-        for _ in range(max(1, repeats // 2)):
+    # interleaved repeats, best time of each (the machine is shared)
+    times, gtimes = [], []
+    for _ in range(repeats):
+        m, t = wall(lambda: ours(Z0).fit(Yn, max_iter=500, max_fun=500))
+        times.append(t)
+        if GPy is not None:
             g = quiet(lambda: gpy_model(Yn, Z0))
             _, t = wall(lambda: quiet(lambda: g.optimize('lbfgsb', max_iters=500)))
             gtimes.append(t)
-        res['gpy_fit_s'] = float(np.median(gtimes))
+    res['ours_fit_s'] = float(np.min(times))
+    res['ours_ll_final'] = m.log_likelihood(include_priors=False)
+    res['ours_n_fev'] = m.n_fev_
+    if GPy is not None:
+        res['gpy_fit_s'] = float(np.min(gtimes))
         res['gpy_ll_final'] = float(g.log_likelihood())
         res['fit_speedup'] = res['gpy_fit_s'] / res['ours_fit_s']
         res['final_ll_ours_minus_gpy'] = res['ours_ll_final'] - res['gpy_ll_final']
