@@ -67,6 +67,8 @@ class TrainResult:
     actions : numpy.ndarray, shape (A, Q)
     snapshots : list of numpy.ndarray
         Task-space trajectories of trial 0 at regular episodes (Fig. 5.8 a, b).
+    cpu_seconds : float
+        Training CPU time of this process (the honest figure on a shared machine).
 
     """
 
@@ -82,6 +84,7 @@ class TrainResult:
     env: LatentEnv = None
     actions: np.ndarray = None
     snapshots: list = field(default_factory=list)
+    cpu_seconds: float = None
 
     @property
     def steps_per_second(self):
@@ -98,6 +101,8 @@ class TrainResult:
                 'block': int(self.block),
                 'final_reward': float(self.reward_curve[-1]) if self.reward_curve.size else None,
                 'agent_steps': int(self.agent_steps), 'train_seconds': float(self.seconds),
+                'train_cpu_seconds': (None if self.cpu_seconds is None
+                                      else float(self.cpu_seconds)),
                 'agent_steps_per_second': float(self.steps_per_second),
                 'evaluation': ev}
 
@@ -294,6 +299,7 @@ def train_td0(latent_model, task, *, episodes=None, steps=None, trials=1, seed=0
     W = init_scale * (1.0 + 0.1 * rng.random((trials, grid.size)))
 
     t0 = time.perf_counter()
+    c0 = time.process_time()
     vals = _Values(grid, actions, dt)
     Wf = W.reshape(-1)
     rowoff = np.arange(trials, dtype=np.int64) * grid.size
@@ -350,6 +356,7 @@ def train_td0(latent_model, task, *, episodes=None, steps=None, trials=1, seed=0
                 y = np.array(y, copy=True)
                 S[e], y[e] = S0, y0
     seconds = time.perf_counter() - t0
+    cpu_seconds = time.process_time() - c0
 
     curve, curve_std = block_means(rewards, block)
     meta = {'learner': learner, 'task': task.name, 'alpha': alpha, 'gamma': gamma,
@@ -361,7 +368,7 @@ def train_td0(latent_model, task, *, episodes=None, steps=None, trials=1, seed=0
     evaluation = evaluate_greedy(W, grid, env, actions, task, n_starts=eval_starts,
                                  steps=eval_steps, seed=eval_seed)
     return TrainResult(vfs, rewards, curve, curve_std, block, evaluation['success_rate'],
-                       evaluation, agent_steps, seconds, env, actions, snapshots)
+                       evaluation, agent_steps, seconds, env, actions, snapshots, cpu_seconds)
 
 
 def evaluate_greedy(W, grid, env, actions, task, *, n_starts=100, steps=None, seed=1,
