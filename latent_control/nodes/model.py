@@ -80,7 +80,7 @@ from latent_control.blas_threads import set_blas_threads
 from latent_control.dataset import Dataset
 from latent_control.joint_map import JointMap, latent_names, RejectedInput
 from latent_control.nodes.health import ERROR, Health, OK, WARN
-from latent_control.nodes.messages import COMMAND_QOS, JOINT_STATES_QOS
+from latent_control.nodes.messages import COMMAND_QOS
 from latent_control.nodes.parameters import declare_parameters, Param
 from latent_control.nodes.runner import run_node
 from nav_msgs.msg import OccupancyGrid
@@ -98,9 +98,15 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 COMMAND_FORMATS = ('joint_state', 'float64_multi_array', 'joint_trajectory')
 ENCODER_CHOICES = ('gp', 'ml', 'gp+ml', 'll')
-LATENT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+LATENT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+# joint_states: best effort like the sensor-data profile (so any publisher matches) but
+# a deeper queue: at 500 Hz the profile's 5 messages are 10 ms, less than one
+# scheduling hiccup on a loaded 2-core machine.
+JOINT_STATES_SUB_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
+                                  durability=DurabilityPolicy.VOLATILE)
 
 PARAMS = (
     Param('dataset_path', 'dataset.npz', 'Data set file written by the recorder.'),
@@ -415,7 +421,7 @@ class ModelNode(Node):
         self.map_pub = self.create_publisher(OccupancyGrid, '~/latent_map', LATCHED_QOS)
         self.markers_pub = self.create_publisher(MarkerArray, '~/demonstrations', LATCHED_QOS)
         self.create_subscription(JointState, 'joint_states', self._on_joint_states,
-                                 JOINT_STATES_QOS)
+                                 JOINT_STATES_SUB_QOS)
         self.create_subscription(JointState, 'latent_command', self._on_latent_command,
                                  COMMAND_QOS)
         # The fit answer is awaited in a coroutine; its own (reentrant) callback group

@@ -48,13 +48,19 @@ import time
 from latent_control.dataset import clear_file, Dataset, DatasetFileError
 from latent_control.joint_map import JointMap, RejectedInput
 from latent_control.nodes.health import ERROR, Health, OK, WARN
-from latent_control.nodes.messages import JOINT_STATES_QOS
 from latent_control.nodes.parameters import declare_parameters, Param
 from latent_control.nodes.runner import run_node
 import numpy as np
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
+
+# joint_states: best effort like the sensor-data profile (so any publisher matches) but
+# a deeper queue: at 500 Hz the profile's 5 messages are 10 ms, less than one
+# scheduling hiccup on a loaded 2-core machine.
+JOINT_STATES_SUB_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
+                                  durability=DurabilityPolicy.VOLATILE)
 
 PARAMS = (
     Param('dataset_path', 'dataset.npz', 'Data set file (written atomically on every change).'),
@@ -104,7 +110,7 @@ class RecorderNode(Node):
         self._last_save = 0.0
         self._open_file()
         self.create_subscription(JointState, 'joint_states', self._on_joint_states,
-                                 JOINT_STATES_QOS)
+                                 JOINT_STATES_SUB_QOS)
         self.create_service(Trigger, '~/start', self._on_start)
         self.create_service(Trigger, '~/stop', self._on_stop)
         self.create_service(Trigger, '~/capture', self._on_capture)
