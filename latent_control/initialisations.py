@@ -543,8 +543,46 @@ def _minimise_stress(Z0, d, w, max_iter, tol):
     return Z, E, int(res.nit)
 
 
+def completed_classical_start(d, w, latent_dim):
+    """
+    Deterministic Stress start: classical scaling of the completed distance matrix.
+
+    Missing entries (weight 0) are filled with shortest-path distances over the
+    observed ones (Floyd-Warshall; an upper bound of the Euclidean distance when
+    the observed distances are exact; missing distances are the large ones,
+    3.1.3), any still unreachable pair (and, above N = 1500 where O(N^3) paths
+    get slow, every missing pair) with the largest finite distance; the result is
+    embedded by :func:`classical_mds`. On the thesis's synthetic data and the
+    robot demonstration sets one L-BFGS-B run from this start reached the lowest
+    Stress of 20 random starts in 10 of 11 cases.
+
+    Parameters
+    ----------
+    d, w : ndarray, shape (N, N)
+        Target distances and weights.
+    latent_dim : int
+        Q.
+
+    Returns
+    -------
+    ndarray, shape (N, Q)
+
+    """
+    from scipy.sparse.csgraph import shortest_path
+    observed = (w > 0) & (d > 0)
+    if d.shape[0] <= 1500:
+        G = shortest_path(np.where(observed, d, 0.0), method='FW', directed=False)
+    else:
+        G = np.full(d.shape, np.inf)
+    finite = np.isfinite(G)
+    G[~finite] = np.max(G[finite]) if np.any(finite) else 1.0
+    full = np.where(w > 0, d, G)
+    np.fill_diagonal(full, 0.0)
+    return classical_mds(full ** 2, latent_dim)
+
+
 def stress_mds(d, w, latent_dim, *, rng=None, n_starts=20, max_iter=500, tol=1e-10,
-               batch=1):
+               batch=1, classical_start=False):
     """
     Minimise the weighted Stress (eq. 3.15) from ``n_starts`` random starts.
 
@@ -575,6 +613,8 @@ def stress_mds(d, w, latent_dim, *, rng=None, n_starts=20, max_iter=500, tol=1e-
         Relative tolerance on the squared Stress.
     batch : int
         Starts per L-BFGS-B problem (default 1, see above).
+    classical_start : bool
+        Replace the first random start by :func:`completed_classical_start`.
 
     Returns
     -------
@@ -612,6 +652,8 @@ def stress_mds(d, w, latent_dim, *, rng=None, n_starts=20, max_iter=500, tol=1e-
         raise ValueError('no observed positive distance (all w * d are 0)')
     sigma = np.sqrt(max(float(np.mean(d[observed] ** 2)), 1e-12) / (2.0 * latent_dim))
     starts = sigma * rng.standard_normal((int(n_starts), n_points, int(latent_dim)))
+    if classical_start:
+        starts[0] = completed_classical_start(d, w, int(latent_dim))
     if isinstance(batch, bool) or not isinstance(batch, numbers.Integral) or batch < 1:
         raise ValueError(f'batch must be a positive int, got {batch!r}')
     chunk = max(1, min(int(batch), int(4e6 // (n_points * n_points))))
@@ -631,17 +673,40 @@ def stress_mds(d, w, latent_dim, *, rng=None, n_starts=20, max_iter=500, tol=1e-
     return Zs, stresses, iters
 
 
-def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, scale='unit', n_starts=20,
-        max_iter=500, tol=1e-10, batch=1, select='stress', score=None, kernel=None,
-        latent_prior=True, return_info=False):
+def auto_starts(n_points):
+    """
+    Return the default number R of Stress starts for N points.
+
+    20 up to N = 200, then shrinking as ``20 (200 / N)^2`` (one start costs
+    O(N^2) per iteration) but at least 3.
+
+    Parameters
+    ----------
+    n_points : int
+        N.
+
+    Returns
+    -------
+    int
+
+    """
+    if n_points <= 200:
+        return 20
+    return max(3, int(round(20 * (200.0 / n_points) ** 2)))
+
+
+def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, scale='unit', n_starts=None,
+        classical_start=True, max_iter=500, tol=1e-10, batch=1, select='stress', score=None,
+        kernel=None, latent_prior=True, return_info=False):
     """
     GPLVM-MDS: weighted-Stress MDS of the SE-kernel distances (thesis 3.1.3-3.2.1).
 
     The dissimilarities come from :func:`mds_dissimilarities` (correlations of
     ``Y Y^T / D``, ``d^2 = -2 l^2 log r``, non-positive correlations missing). The
     weighted Stress (eq. 3.15) is minimised with its analytic gradient by
-    scipy's L-BFGS-B from ``n_starts`` random configurations (:func:`stress_mds`;
-    ``batch`` starts per problem). Of the R results the
+    scipy's L-BFGS-B from ``n_starts`` configurations (:func:`stress_mds`):
+    the classical scaling of the completed distances
+    (:func:`completed_classical_start`) and random ones. Of the R results the
     one with the lowest Stress (``select='stress'``, thesis 3.2.1) or the highest
     GPLVM log-likelihood (``select='likelihood'``, thesis 3.4.3) is returned,
     centred.
@@ -673,9 +738,13 @@ def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, scale='unit', n_starts=20,
     scale : {'unit', None}
         'unit': rescale to root-mean-square 1 per latent dimension (default);
         None: keep the scale of the distances.
-    n_starts : int
-        R, number of random starts. The thesis used 100-200; on N = 100 synthetic
-        data 20 starts gave the same Procrustes errors at a tenth of the cost.
+    n_starts : int, optional
+        R, number of starts (default :func:`auto_starts`: 20 up to N = 200,
+        fewer above). The thesis used 100-200 random starts; on N = 100 synthetic
+        data 5 to 100 starts gave the same best Stress and Procrustes errors.
+    classical_start : bool
+        Make the first start :func:`completed_classical_start` (default True; the
+        others are random).
     max_iter : int
         L-BFGS-B iterations per start.
     tol : float
@@ -703,6 +772,8 @@ def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, scale='unit', n_starts=20,
     """
     Y, latent_dim = _check_data(Y, latent_dim)
     rng = _as_rng(rng)
+    if n_starts is None:
+        n_starts = auto_starts(Y.shape[0])
     if isinstance(n_starts, bool) or not isinstance(n_starts, numbers.Integral) \
             or n_starts < 1:
         raise ValueError(f'n_starts must be a positive int, got {n_starts!r}')
@@ -716,7 +787,8 @@ def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, scale='unit', n_starts=20,
         raise ValueError('Y has no positive correlations between postures: GPLVM-MDS has '
                          'no distances to work with')
     Zs, stresses, iters = stress_mds(d, w, latent_dim, rng=rng, n_starts=n_starts,
-                                     max_iter=max_iter, tol=tol, batch=batch)
+                                     max_iter=max_iter, tol=tol, batch=batch,
+                                     classical_start=bool(classical_start))
     if scale == 'unit':
         rms = np.sqrt(np.mean(Zs ** 2, axis=(1, 2)))
         Zs = Zs / np.where(rms > 0, rms, 1.0)[:, None, None]

@@ -455,3 +455,23 @@ def test_fast_stress_objective_matches_reference():
     E, G = ini.stress_squared_and_grad(Z, d, w)
     assert value == pytest.approx(np.sum(E), rel=1e-10)
     np.testing.assert_allclose(grad.reshape(Z.shape), G, rtol=1e-9, atol=1e-12)
+
+
+def test_completed_classical_start_exact_without_missing_and_finite_with():
+    rng = _rng(27)
+    Z = rng.standard_normal((30, 2))
+    d = np.sqrt(np.sum((Z[:, None] - Z[None]) ** 2, -1))
+    full = 1.0 - np.eye(30)
+    assert procrustes_error(Z, ini.completed_classical_start(d, full, 2)) < 1e-12
+    w = (d < np.quantile(d, 0.7)).astype(float)
+    np.fill_diagonal(w, 0.0)
+    Zc = ini.completed_classical_start(d, w, 2)
+    assert np.all(np.isfinite(Zc))
+    assert procrustes_error(Z, Zc) < 0.1           # a good start, refined by Stress
+    Zs, stresses, _ = ini.stress_mds(d, w, 2, n_starts=1, classical_start=True)
+    assert procrustes_error(Z, Zs[0]) < 1e-3
+
+
+@pytest.mark.parametrize('n, expected', [(50, 20), (200, 20), (400, 5), (2000, 3)])
+def test_auto_starts(n, expected):
+    assert ini.auto_starts(n) == expected
