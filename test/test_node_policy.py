@@ -150,8 +150,15 @@ def test_dmp_run_reaches_goal_and_gate_blocks_far_goal(ros_context, tmp_path):
     ctx.wait_for_subscribers(bad, 1)
     bad.publish(joint_state(['latent_0', 'latent_1', 'latent_2'], [0.0, 0.0, 0.0]))
     bad.publish(joint_state(LATENT, [np.nan, 0.0]))
-    keys = {'latent_state:wrong_dimension', 'latent_state:non_finite'}
+    goal_before = policy.goal.copy()
+    goal_pub.publish(joint_state(NAMES[:3] + ['elsewhere'], [0.0] * 4))
+    goal_pub.publish(joint_state(NAMES, [np.nan, 0.0, 0.0, 0.0]))
+    far.publish(joint_state(['latent_0', 'latent_1', 'latent_2'], [0.0, 0.0, 0.0]))
+    far.publish(joint_state(LATENT, [0.0]))
+    keys = {'latent_state:wrong_dimension', 'latent_state:non_finite', 'goal:unknown_name',
+            'goal:non_finite', 'latent_goal:wrong_dimension', 'latent_goal:length_mismatch'}
     _status(ctx, 'policy', lambda s: keys <= set(s['rejections']))
+    np.testing.assert_array_equal(policy.goal, goal_before)  # no bad goal was taken
 
 
 def test_policy_reloads_when_the_model_node_serves_a_new_model(ros_context, tmp_path):
