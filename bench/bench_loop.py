@@ -19,7 +19,9 @@ The model is a GPLVM (``--model full``: 120 ``lwr_alpha`` postures in 6 sequence
 or the sparse model (``--model sparse``: 1,008 postures, 100 inducing points).
 
 ``--profile`` runs the model and policy processes under cProfile and prints their
-top functions; ``--json PATH`` writes the figures.
+top functions; ``--handlers N`` (default 3,000) first times the model node's two
+callbacks in-process (no DDS, no executor) and profiles them; ``--json PATH``
+writes the figures.
 """
 
 import argparse
@@ -260,6 +262,65 @@ def run_loop(work, rate, seconds, kind, profile_dir=None):
         graph.lease.release()
 
 
+def profile_handlers(work, kind, n_calls):
+    """
+    Time and profile the model node's two hot-path callbacks in-process.
+
+    A ModelNode in a private context serves the loop's model; ``_on_joint_states``
+    (extract -> ``encode(q, 'gp')`` -> JointState -> publish) and
+    ``_on_latent_command`` (extract -> ``decode`` -> variance gate -> JointState ->
+    publish) are called ``n_calls`` times with prepared messages (no executor, no
+    subscribers), then again under cProfile. Also times the bare library calls.
+    """
+    import cProfile
+    import rclpy
+    from latent_control.gplvm import load_model
+    from latent_control.nodes.model import ModelNode
+    from rclpy.parameter import Parameter
+    from sensor_msgs.msg import JointState
+    model_path = work / f'handlers_{kind}.npz'
+    demos = fit_model(model_path, kind)
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=231)
+    try:
+        node = ModelNode(context=context, parameter_overrides=[
+            Parameter('model_path', value=str(model_path)),
+            Parameter('dataset_path', value=str(work / 'none.npz')),
+            Parameter('max_variance', value=10.0)])
+        js = JointState()
+        js.name = list(demos.joint_names)
+        js.position = (demos.Y[3] + 1e-3).tolist()
+        z = load_model(str(model_path)).encode(demos.Y[3], 'gp')[0]
+        lc = JointState()
+        lc.name = [f'latent_{i}' for i in range(len(z))]
+        lc.position = z.tolist()
+        model = node.served.model
+        res = {'model': kind, 'N': int(model.latent_.shape[0])}
+        calls = {'on_joint_states': lambda: node._on_joint_states(js),
+                 'on_latent_command': lambda: node._on_latent_command(lc),
+                 'encode_gp': lambda: model.encode(demos.Y[3], 'gp'),
+                 'decode': lambda: model.decode(z[None, :])}
+        for name, fn in calls.items():
+            fn()
+            t0 = time.perf_counter()
+            for _ in range(n_calls):
+                fn()
+            res[f'{name}_us'] = round(1e6 * (time.perf_counter() - t0) / n_calls, 1)
+        prof = cProfile.Profile()
+        prof.enable()
+        for _ in range(n_calls):
+            node._on_joint_states(js)
+            node._on_latent_command(lc)
+        prof.disable()
+        path = work / f'handlers_{kind}.prof'
+        prof.dump_stats(str(path))
+        res['profile'] = top_functions(path, 12)
+        node.destroy_node()
+        return res
+    finally:
+        context.try_shutdown()
+
+
 def top_functions(path, n=15):
     """Return the top ``n`` functions of a cProfile file by internal time."""
     stats = pstats.Stats(str(path))
@@ -279,13 +340,25 @@ def main(argv=None):
     parser.add_argument('--model', default='full', choices=('full', 'sparse', 'both'))
     parser.add_argument('--profile', action='store_true',
                         help='run model and policy under cProfile and print hot spots')
+    parser.add_argument('--handlers', type=int, default=3000,
+                        help='in-process calls of each model-node callback (0: skip)')
+    parser.add_argument('--no-loop', action='store_true', help='only the handler profile')
     parser.add_argument('--json', default=None)
     args = parser.parse_args(argv)
     kinds = ('full', 'sparse') if args.model == 'both' else (args.model,)
-    out = {'runs': []}
+    out = {'runs': [], 'handlers': []}
     with tempfile.TemporaryDirectory(prefix='bench_loop_') as tmp:
         work = Path(tmp)
-        for kind in kinds:
+        for kind in kinds if args.handlers > 0 else ():
+            h = profile_handlers(work, kind, args.handlers)
+            out['handlers'].append(h)
+            print(f'{kind} model (N = {h["N"]}) in-process: _on_joint_states '
+                  f'{h["on_joint_states_us"]} us (encode gp {h["encode_gp_us"]} us), '
+                  f'_on_latent_command {h["on_latent_command_us"]} us (decode '
+                  f'{h["decode_us"]} us)', flush=True)
+            for row in h['profile'][:8]:
+                print(f'    {row["tottime_s"]:8.3f} s {row["calls"]:8d}  {row["function"]}')
+        for kind in kinds if not args.no_loop else ():
             prof = None
             if args.profile:
                 prof = work / f'prof_{kind}'
