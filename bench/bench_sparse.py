@@ -28,10 +28,13 @@ Sections:
    50,000; M = 100, D = 19) for a fixed 30-evaluation fit; the log-log slope of
    time against N (1 = linear).
 4. ``accuracy``: N = 1,000, sparse (M = 100) against the full GPLVM, both from PCA
-   and 300 iterations, on synthetic GPLVM data (SE lengthscale 1.41, D = 20) and on
-   the ``lwr_alpha`` sequences (36 x 28 = 1,008 postures, D = 7): per-point
-   log-likelihood (data term: the bound for the sparse model) and reconstruction
-   RMSE of the training postures (decode at the fitted latent points).
+   and 500 iterations, on synthetic GPLVM data (SE lengthscale 1.41, D = 20, noise
+   0.01) and on the ``lwr_alpha`` sequences (36 x 28 = 1,008 postures, D = 7) with
+   the thesis's 0.01 x joint-std noise (Fig. 2.6) and without noise (the worst case:
+   the exact model's noise falls to its 1e-6 floor, which the bound's trace term
+   does not allow with M < N): per-point log-likelihood (data term; the bound for
+   the sparse model), reconstruction RMSE of the training postures (decode at the
+   fitted latent points), and the bound at the full model's latent points.
 5. ``constraint``: Table 5.3 ``lwr_plane`` fraction of latent samples (uniform over
    the latent box) whose decoded posture keeps the flange within 3 mm of the plane,
    full vs sparse (M = 50 < N = 100), 5 demonstration samples.
@@ -206,28 +209,54 @@ def work_scaling(N, D, M, n_eval, seed):
 
 
 def work_accuracy(data, M, max_iter, seed):
-    """Full GPLVM vs sparse model on one data set (N ~ 1,000)."""
+    """
+    Full GPLVM vs sparse model on one data set (N ~ 1,000).
+
+    Two comparisons: independent fits from PCA (per-point data log-likelihood, the
+    bound for the sparse model, and training reconstruction RMSE), and the bound at
+    the full model's own latent points and hyperparameters with only the M inducing
+    inputs optimised (the approximation gap without optimisation luck).
+    """
+    from scipy.optimize import minimize
     from latent_control.gplvm import GPLVM
-    from latent_control.sparse_gplvm import SparseGPLVM
+    from latent_control.sparse_gplvm import (
+        BoundWorkspace, kmeans_inducing, sparse_bound, SparseGPLVM)
     if data == 'synthetic':
         Y, seq = gplvm_samples(1000, 20, seed=seed), None
     else:
         from latent_control.demonstrations import make_demonstrations
-        demo = make_demonstrations('lwr_alpha', samples=28)
+        noise = 0.0 if data.endswith('clean') else 0.01
+        demo = make_demonstrations('lwr_alpha', samples=28, noise=noise)
         Y, seq = demo.Y, demo.sequences
-    out = {'data': data, 'N': int(Y.shape[0]), 'D': int(Y.shape[1]), 'M': M}
+    N = len(Y)
+    out = {'data': data, 'N': int(N), 'D': int(Y.shape[1]), 'M': M, 'max_iter': max_iter}
+    models = {}
     for name, cls, kw in (('full', GPLVM, {}), ('sparse', SparseGPLVM, {'n_inducing': M})):
         t0 = time.perf_counter()
         model = cls(2, init='pca', seed=seed, **kw).fit(Y, seq, max_iter=max_iter)
         mean, _ = model.decode(model.latent_)
+        models[name] = model
         out[name] = {'seconds': time.perf_counter() - t0,
-                     'loglik_per_point': model.log_likelihood(include_priors=False) / len(Y),
-                     'reconstruction_rmse': rmse(mean, Y), 'n_fev': model.n_fev_}
+                     'loglik_per_point': model.log_likelihood(include_priors=False) / N,
+                     'reconstruction_rmse': rmse(mean, Y), 'noise': model.kernel_.noise,
+                     'n_fev': model.n_fev_}
     f, s = out['full'], out['sparse']
     out['loglik_rel_diff'] = abs(s['loglik_per_point'] - f['loglik_per_point']) / abs(
         f['loglik_per_point'])
     out['rmse_rel_diff'] = (s['reconstruction_rmse'] - f['reconstruction_rmse']) / max(
         f['reconstruction_rmse'], 1e-300)
+    full = models['full']
+    Z, p = full.latent_, full.kernel_
+    ws = BoundWorkspace(full._Yn, M, 2)
+
+    def fun(u):
+        F, _, dU, _ = sparse_bound(None, Z, u.reshape(-1, 2), p, workspace=ws)
+        return -F, -dU.ravel()
+    res = minimize(fun, kmeans_inducing(Z, M, rng=seed).ravel(), jac=True, method='L-BFGS-B',
+                   options={'maxiter': 300})
+    out['same_points_bound_per_point'] = -float(res.fun) / N
+    out['same_points_rel_gap'] = (f['loglik_per_point'] - out['same_points_bound_per_point']) \
+        / abs(f['loglik_per_point'])
     return out
 
 
@@ -325,9 +354,11 @@ def section_scaling(quick):
 
 def section_accuracy(quick):
     """Sparse vs full at N ~ 1,000."""
-    it = 60 if quick else 300
+    it = 60 if quick else 500
+    sets = ('synthetic', 'lwr_alpha') if quick else ('synthetic', 'lwr_alpha',
+                                                     'lwr_alpha_clean')
     return {'rows': [run_worker('accuracy', data=d, M=100, max_iter=it, seed=0)
-                     for d in ('synthetic', 'lwr_alpha')]}
+                     for d in sets]}
 
 
 def section_constraint(quick):
@@ -370,15 +401,16 @@ def print_table(res):
               f'{s["time_loglog_slope_N_ge_5000"]:.2f}; all N: {s["time_loglog_slope_all"]:.2f};'
               f' memory {s["rss_mb_per_1000_points"]:.2f} MB per 1,000 points')
     if 'accuracy' in res:
-        print('\n4. sparse (M = 100) vs full GPLVM, N ~ 1,000')
-        print(f'{"data":>10} {"full ll/N":>10} {"sparse ll/N":>12} {"rel":>7} '
+        print('\n4. sparse (M = 100) vs full GPLVM, N ~ 1,000, both from PCA; "same Z" = bound '
+              "at the full model's latent points and hyperparameters")
+        print(f'{"data":>15} {"full ll/N":>10} {"sparse ll/N":>12} {"rel":>7} {"same Z":>7} '
               f'{"full rmse":>10} {"sparse rmse":>12} {"rel":>7} {"full s":>7} {"sparse s":>8}')
         for r in res['accuracy']['rows']:
             f, s = r['full'], r['sparse']
-            print(f'{r["data"]:>10} {f["loglik_per_point"]:10.4f} {s["loglik_per_point"]:12.4f} '
-                  f'{100 * r["loglik_rel_diff"]:6.2f}% {f["reconstruction_rmse"]:10.5f} '
-                  f'{s["reconstruction_rmse"]:12.5f} {100 * r["rmse_rel_diff"]:6.2f}% '
-                  f'{f["seconds"]:7.1f} {s["seconds"]:8.1f}')
+            print(f'{r["data"]:>15} {f["loglik_per_point"]:10.4f} {s["loglik_per_point"]:12.4f} '
+                  f'{100 * r["loglik_rel_diff"]:6.2f}% {100 * r["same_points_rel_gap"]:6.2f}% '
+                  f'{f["reconstruction_rmse"]:10.5f} {s["reconstruction_rmse"]:12.5f} '
+                  f'{100 * r["rmse_rel_diff"]:+6.2f}% {f["seconds"]:7.1f} {s["seconds"]:8.1f}')
     if 'constraint' in res:
         c = res['constraint']
         print(f'\n5. lwr_plane within 3 mm (Table 5.3), N = 100, {c["trials"]} trials: full '
