@@ -9,6 +9,7 @@
     demo_index: 0
     goal_tolerance: 0.02
     timeout: 0.0
+    reach_fraction: 0.5
     closed_loop: false
     task: bimanual_arms
     value_path: value.npz

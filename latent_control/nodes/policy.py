@@ -23,8 +23,10 @@ Services (``std_srvs/Trigger``)
   (``td0``) or no demonstration sequence ``demo_index`` (``dmp``), or when running.
 - ``~/stop``: stop (fails when not running). A run also ends by itself when it
   reaches its goal (``dmp``: within ``goal_tolerance`` latent units after the movement's
-  duration; ``td0``: within the task's success radius in task space, judged on the
-  decoded latent point each step starts from),
+  duration; ``td0``: within ``reach_fraction`` (0.5) of the task's success radius in
+  task space, judged on the decoded latent point each step starts from, so the robot
+  ends well inside the radius; a run that times out within the radius counts as
+  reached),
   when it times out (``timeout`` s; 0: 3 x the DMP duration / tau, or the task's
   steps x dt), and the result goes into ``~/status`` (``last_run``).
 - ``~/train``: TD(0) training in simulation (:func:`latent_control.rl.training.
@@ -90,6 +92,9 @@ PARAMS = (
     Param('goal_tolerance', 0.02, 'DMP: latent distance at which the goal counts as '
           'reached.', minimum=0.0),
     Param('timeout', 0.0, 'Seconds after which a run stops (0: automatic).', minimum=0.0),
+    Param('reach_fraction', 0.5, 'td0: a run ends when the task-space distance falls below '
+          'this fraction of the task success radius (reached = within the radius).',
+          minimum=0.0),
     Param('closed_loop', False, 'DMP steps continue from the measured latent state.'),
     Param('task', 'bimanual_arms', 'TD(0) task.', choices=TASKS),
     Param('value_path', 'value.npz', 'Value function file of ~/train and td0 mode.'),
@@ -495,12 +500,14 @@ class PolicyNode(Node):
             task = run['task']
             dist = float(task.distance(task.task_space(task.effectors(y)))[0])
             run['distance'] = dist
-            done = dist <= task.success_radius
+            done = dist <= self.params['reach_fraction'] * task.success_radius
+            run['within'] = dist <= task.success_radius
         if done:
             run['reached'] = True
             self._finish('reached')
             return
         if time.monotonic() - run['t0'] > run['timeout']:
+            run['reached'] = bool(run.get('within', False))
             self._finish('timeout')
             return
         var = float(self.model.decode(z_cmd)[1][0])
