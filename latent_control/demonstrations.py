@@ -45,6 +45,7 @@ import functools
 
 from latent_control.robots import make_robot
 from latent_control.robots.lwr import _ry, _rz
+from latent_control.robots.planar import HAND_OFFSET
 import numpy as np
 
 TASKS = ('bimanual_hands', 'bimanual_arms', 'lwr_plane', 'lwr_alpha', 'lwr_position')
@@ -53,7 +54,6 @@ DEFAULT_N = {'bimanual_hands': 200, 'bimanual_arms': 123, 'lwr_plane': 100,
 ROBOT_OF_TASK = {'bimanual_hands': 'bimanual_hands', 'bimanual_arms': 'bimanual_arms',
                  'lwr_plane': 'lwr', 'lwr_alpha': 'lwr', 'lwr_position': 'lwr'}
 
-HAND_OFFSET = np.array([0.1, 0.0])
 LWR_ROTATION = _rz(np.deg2rad(20.0)) @ _ry(np.deg2rad(30.0))
 LWR_LINE_X = 0.48
 LWR_POSITION_Y = (-0.41, 0.49)

@@ -8,7 +8,8 @@ Every robot has ``name``, ``joint_names`` (list of D str), ``lower`` and ``upper
 ``swivel(q)``.
 
 Robots: ``bimanual_hands`` (:mod:`.bimanual_hands`), ``bimanual_arms``
-(:mod:`.bimanual_arms`), ``lwr`` (:mod:`.lwr`).
+(:mod:`.bimanual_arms`), ``lwr`` (:mod:`.lwr`). The two bimanual robots share the
+base class :class:`.planar.PlanarBimanual` (hands in the plane, hand-offset constraint).
 """
 
 from latent_control.robots.bimanual_arms import BimanualArms

@@ -6,22 +6,16 @@ measured from the x axis, the elbow angle relative to the upper arm, both
 counter-clockwise positive; joint limits are [-pi, pi]. The hand of an arm with
 angles ``(s, e)`` is at ``(L1 cos s + L2 cos(s + e), L1 sin s + L2 sin(s + e), 0)``.
 The task constraint ("hands 0.1 m apart, side by side") puts the right hand at the
-left hand + (0.1, 0, 0) (see :func:`constraint_error`).
+left hand + (0.1, 0, 0) (see
+:meth:`latent_control.robots.planar.PlanarBimanual.constraint_error`).
 """
 
+from latent_control.robots.planar import HAND_OFFSET, in_plane, PlanarBimanual
 import numpy as np
 
 UPPER_ARM = 1.2
 LOWER_ARM = 1.0
-HAND_OFFSET = np.array([0.1, 0.0])
 JOINT_NAMES = ['left_shoulder', 'left_elbow', 'right_shoulder', 'right_elbow']
-
-
-def _check_q(q):
-    q = np.asarray(q, dtype=float)
-    if q.ndim < 1 or q.shape[-1] != 4:
-        raise ValueError(f'q must have shape (..., 4), got {q.shape}')
-    return q
 
 
 def planar_fk(shoulder, elbow):
@@ -83,25 +77,17 @@ def planar_ik(hand, elbow_sign=1):
     return np.stack([shoulder, elbow], axis=-1)
 
 
-class BimanualArms:
+class BimanualArms(PlanarBimanual):
     """
     Two planar 2-link arms; joints ``left_shoulder, left_elbow, right_shoulder, right_elbow``.
 
-    Attributes
-    ----------
-    name : str
-    joint_names : list of str
-    lower, upper : numpy.ndarray, shape (4,)
-        -pi and pi.
-    n_effectors : int
-        2 (left hand, right hand).
-    home : numpy.ndarray, shape (4,)
-        Default start posture (left hand at (1, 1) m, constraint kept).
+    Joint limits are -pi and pi; ``home`` puts the left hand at (1, 1) m with the
+    constraint kept. Attributes, end-effector positions and constraint error as in
+    :class:`latent_control.robots.planar.PlanarBimanual`.
 
     """
 
     name = 'bimanual_arms'
-    n_effectors = 2
 
     def __init__(self):
         self.joint_names = list(JOINT_NAMES)
@@ -111,9 +97,14 @@ class BimanualArms:
         self.home = self.ik(np.array([1.0, 1.0]))
         self.lengths = (UPPER_ARM, LOWER_ARM)
 
-    def end_effectors(self, q):
+    def _hands(self, q):
+        # Forward kinematics of each arm: (..., 4) -> (..., 2, 2).
+        return np.stack([planar_fk(q[..., 0], q[..., 1]),
+                         planar_fk(q[..., 2], q[..., 3])], axis=-2)
+
+    def elbows(self, q):
         """
-        Hand positions.
+        Elbow positions in 3-D (for plots).
 
         Parameters
         ----------
@@ -123,37 +114,11 @@ class BimanualArms:
         Returns
         -------
         numpy.ndarray, shape (..., 2, 3)
-            Left then right hand, m; z = 0.
+            Left then right elbow, m; z = 0.
 
         """
-        q = _check_q(q)
-        left = planar_fk(q[..., 0], q[..., 1])
-        right = planar_fk(q[..., 2], q[..., 3])
-        out = np.zeros(q.shape[:-1] + (2, 3))
-        out[..., 0, :2] = left
-        out[..., 1, :2] = right
-        return out
-
-    def elbows(self, q):
-        """
-        Elbow positions, shape (..., 2, 3), m (for plots).
-
-        Parameters
-        ----------
-        q : array_like, shape (..., 4)
-            Postures.
-
-        Returns
-        -------
-        numpy.ndarray, shape (..., 2, 3)
-
-        """
-        q = _check_q(q)
-        out = np.zeros(q.shape[:-1] + (2, 3))
-        for k, s in enumerate((q[..., 0], q[..., 2])):
-            out[..., k, 0] = UPPER_ARM * np.cos(s)
-            out[..., k, 1] = UPPER_ARM * np.sin(s)
-        return out
+        shoulders = self._check_q(q)[..., 0::2]
+        return in_plane(UPPER_ARM * np.stack([np.cos(shoulders), np.sin(shoulders)], axis=-1))
 
     def ik(self, left_hand, elbow_sign=1):
         """
@@ -176,21 +141,3 @@ class BimanualArms:
         left = planar_ik(left_hand, elbow_sign)
         right = planar_ik(left_hand + HAND_OFFSET, elbow_sign)
         return np.concatenate([left, right], axis=-1)
-
-    def constraint_error(self, q):
-        """
-        Deviation of the hand offset from "right hand 0.1 m to +x of the left".
-
-        Parameters
-        ----------
-        q : array_like, shape (..., 4)
-            Postures.
-
-        Returns
-        -------
-        numpy.ndarray, shape (...,)
-            ``|right - left - (0.1, 0)|``, m.
-
-        """
-        hands = self.end_effectors(q)
-        return np.linalg.norm(hands[..., 1, :2] - hands[..., 0, :2] - HAND_OFFSET, axis=-1)

@@ -14,34 +14,26 @@ start distribution ``N((1, 1, 1.1, 1), 0.1)`` (+-3 standard deviations of 0.1 m)
 and the 0.5 x 0.5 m obstacle between them. The "joint" limits are this box.
 """
 
+from latent_control.robots.planar import PlanarBimanual
 import numpy as np
 
 JOINT_NAMES = ['left_x', 'left_y', 'right_x', 'right_y']
 BOX_LOWER = -0.5
 BOX_UPPER = 1.5
-HAND_OFFSET = np.array([0.1, 0.0])
 
 
-class BimanualHands:
+class BimanualHands(PlanarBimanual):
     """
     Two hands in the plane, actuated directly (B = I).
 
-    Attributes
-    ----------
-    name : str
-    joint_names : list of str
-        ``left_x, left_y, right_x, right_y``.
-    lower, upper : numpy.ndarray, shape (4,)
-        The state-space box, m.
-    n_effectors : int
-        2 (left hand, right hand).
-    home : numpy.ndarray, shape (4,)
-        Default start state, the thesis's start mean (1, 1, 1.1, 1).
+    Joints ``left_x, left_y, right_x, right_y`` (m), limited to the state-space box;
+    ``home`` is the thesis's start mean (1, 1, 1.1, 1). Attributes, end-effector
+    positions and constraint error as in
+    :class:`latent_control.robots.planar.PlanarBimanual`.
 
     """
 
     name = 'bimanual_hands'
-    n_effectors = 2
 
     def __init__(self):
         self.joint_names = list(JOINT_NAMES)
@@ -49,33 +41,9 @@ class BimanualHands:
         self.upper = np.full(4, BOX_UPPER)
         self.home = np.array([1.0, 1.0, 1.1, 1.0])
 
-    @staticmethod
-    def _check_q(q):
-        q = np.asarray(q, dtype=float)
-        if q.ndim < 1 or q.shape[-1] != 4:
-            raise ValueError(f'q must have shape (..., 4), got {q.shape}')
-        return q
-
-    def end_effectors(self, q):
-        """
-        Hand positions.
-
-        Parameters
-        ----------
-        q : array_like, shape (..., 4)
-            ``(left_x, left_y, right_x, right_y)``, m.
-
-        Returns
-        -------
-        numpy.ndarray, shape (..., 2, 3)
-            Left then right hand, m; z = 0.
-
-        """
-        q = self._check_q(q)
-        out = np.zeros(q.shape[:-1] + (2, 3))
-        out[..., 0, :2] = q[..., 0:2]
-        out[..., 1, :2] = q[..., 2:4]
-        return out
+    def _hands(self, q):
+        # The state is the hand positions: (..., 4) -> (..., 2, 2).
+        return q.reshape(q.shape[:-1] + (2, 2))
 
     def step(self, y, u, dt):
         """
@@ -98,21 +66,3 @@ class BimanualHands:
         y = self._check_q(y)
         u = self._check_q(u)
         return np.clip(y + float(dt) * u, self.lower, self.upper)
-
-    def constraint_error(self, q):
-        """
-        Deviation from "right hand 0.1 m to +x of the left".
-
-        Parameters
-        ----------
-        q : array_like, shape (..., 4)
-            Postures.
-
-        Returns
-        -------
-        numpy.ndarray, shape (...,)
-            ``|right - left - (0.1, 0)|``, m.
-
-        """
-        q = self._check_q(q)
-        return np.linalg.norm(q[..., 2:4] - q[..., 0:2] - HAND_OFFSET, axis=-1)

@@ -47,26 +47,25 @@ LIMITS_DEG = np.array([170.0, 120.0, 170.0, 120.0, 170.0, 120.0, 170.0])
 _EPS = 1e-12
 
 
-def _rz(theta):
+def _axis_rotation(theta, axis):
+    """Rotations by ``theta`` (...,) about axis 0 (x), 1 (y) or 2 (z), shape (..., 3, 3)."""
     c, s = np.cos(theta), np.sin(theta)
+    i, j = (axis + 1) % 3, (axis + 2) % 3
     out = np.zeros(np.shape(theta) + (3, 3))
-    out[..., 0, 0] = c
-    out[..., 0, 1] = -s
-    out[..., 1, 0] = s
-    out[..., 1, 1] = c
-    out[..., 2, 2] = 1.0
+    out[..., i, i] = c
+    out[..., i, j] = -s
+    out[..., j, i] = s
+    out[..., j, j] = c
+    out[..., axis, axis] = 1.0
     return out
 
 
 def _ry(theta):
-    c, s = np.cos(theta), np.sin(theta)
-    out = np.zeros(np.shape(theta) + (3, 3))
-    out[..., 0, 0] = c
-    out[..., 0, 2] = s
-    out[..., 2, 0] = -s
-    out[..., 2, 2] = c
-    out[..., 1, 1] = 1.0
-    return out
+    return _axis_rotation(theta, 1)
+
+
+def _rz(theta):
+    return _axis_rotation(theta, 2)
 
 
 def _swivel_basis(u):
@@ -97,9 +96,7 @@ def rotation_from_rpy(roll, pitch, yaw):
     numpy.ndarray, shape (3, 3)
 
     """
-    cr, sr = np.cos(roll), np.sin(roll)
-    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
-    return _rz(yaw) @ _ry(pitch) @ rx
+    return _rz(yaw) @ _ry(pitch) @ _axis_rotation(roll, 0)
 
 
 class LWR:
@@ -140,6 +137,10 @@ class LWR:
         if q.ndim < 1 or q.shape[-1] != 7:
             raise ValueError(f'q must have shape (..., 7), got {q.shape}')
         return q
+
+    def _reference(self, reference):
+        """Return the IK reference posture (7,): ``reference``, or zero if None."""
+        return np.zeros(7) if reference is None else self._check_q(reference).reshape(7)
 
     def within_limits(self, q, margin=0.0):
         """
@@ -263,16 +264,22 @@ class LWR:
             raise ValueError('rotation must be a proper rotation matrix (3, 3)')
         return position, rotation
 
+    def _shoulder_wrist(self, position, rotation):
+        """Wrist centre, shoulder-to-wrist vector and distance of a pose, and its reach."""
+        position, rotation = self._check_pose(position, rotation)
+        wrist = position - D_WF * rotation[:, 2]
+        sw = wrist - self.shoulder
+        dist = np.linalg.norm(sw)
+        return wrist, sw, dist, bool(abs(D_SE - D_EW) + 1e-9 < dist < D_SE + D_EW - 1e-9)
+
     def reachable(self, position, rotation):
         """
         Whether the wrist centre of a flange pose is within the arm's reach.
 
         Parameters
         ----------
-        position : array_like, shape (3,)
-            Flange position, m.
-        rotation : array_like, shape (3, 3)
-            Flange rotation.
+        position, rotation
+            Flange pose, as in :meth:`ik_all`.
 
         Returns
         -------
@@ -280,9 +287,7 @@ class LWR:
             True if ``|D_SE - D_EW| < |W - S| < D_SE + D_EW`` (joint limits not checked).
 
         """
-        position, rotation = self._check_pose(position, rotation)
-        dist = np.linalg.norm(position - D_WF * rotation[:, 2] - self.shoulder)
-        return bool(abs(D_SE - D_EW) + 1e-9 < dist < D_SE + D_EW - 1e-9)
+        return self._shoulder_wrist(position, rotation)[3]
 
     def ik_all(self, position, rotation, swivel, reference=None):
         """
@@ -314,14 +319,11 @@ class LWR:
             If the wrist centre is out of reach.
 
         """
-        position, rotation = self._check_pose(position, rotation)
+        wrist, sw, dist, reachable = self._shoulder_wrist(position, rotation)
         if not np.isfinite(swivel):
             raise ValueError(f'swivel must be finite, got {swivel}')
-        ref = np.zeros(7) if reference is None else self._check_q(reference).reshape(7)
-        wrist = position - D_WF * rotation[:, 2]
-        sw = wrist - self.shoulder
-        dist = np.linalg.norm(sw)
-        if not abs(D_SE - D_EW) + 1e-9 < dist < D_SE + D_EW - 1e-9:
+        ref = self._reference(reference)
+        if not reachable:
             raise ValueError(
                 f'pose unreachable: shoulder-wrist distance {dist:.4f} m outside '
                 f'({abs(D_SE - D_EW):.3f}, {D_SE + D_EW:.3f})')
@@ -374,12 +376,8 @@ class LWR:
 
         Parameters
         ----------
-        position : array_like, shape (3,)
-            Flange position, m.
-        rotation : array_like, shape (3, 3)
-            Flange rotation.
-        swivel : float
-            Elbow swivel angle, rad.
+        position, rotation, swivel
+            Flange pose and elbow swivel angle, as in :meth:`ik_all`.
         reference : array_like, shape (7,), or None
             Choose the solution nearest this posture (Euclidean distance in joint
             space); pass the previous posture of a trajectory to stay on one branch.
@@ -405,7 +403,7 @@ class LWR:
 
         """
         sols, branches = self.ik_all(position, rotation, swivel, reference=reference)
-        ref = np.zeros(7) if reference is None else self._check_q(reference).reshape(7)
+        ref = self._reference(reference)
         keep = np.ones(len(sols), dtype=bool)
         if branch is not None:
             branch = np.asarray(branch, dtype=int)
