@@ -33,6 +33,7 @@ against 585 for the free GPLVM after 300. Give it more iterations, or a smaller
 ``lengthscale`` for a weaker constraint.
 """
 
+from latent_control.latent_checks import check_latent_dim, check_matrix, check_positive
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve, LinAlgError
 
@@ -102,8 +103,7 @@ class BackConstraint:
             raise ValueError(f'Yn must have shape (N, D) with N >= 2; got {Yn.shape}')
         if not np.all(np.isfinite(Yn)):
             raise ValueError('Yn must be finite (no NaN or inf)')
-        if int(latent_dim) != latent_dim or latent_dim < 1:
-            raise ValueError(f'latent_dim must be an integer >= 1; got {latent_dim!r}')
+        latent_dim = check_latent_dim(latent_dim)
         if lengthscale is None:
             lengthscale = THESIS_LENGTHSCALE
         elif isinstance(lengthscale, str):
@@ -112,14 +112,10 @@ class BackConstraint:
                                  f'got {lengthscale!r}')
             d = np.sqrt(_sq_dist(Yn, Yn)[np.triu_indices(Yn.shape[0], 1)])
             lengthscale = float(np.median(d)) if np.median(d) > 0 else 1.0
-        if not np.isfinite(lengthscale) or lengthscale <= 0:
-            raise ValueError(f'lengthscale must be a positive finite float; got {lengthscale!r}')
-        if not np.isfinite(ridge) or ridge < 0:
-            raise ValueError(f'ridge must be a non-negative finite float; got {ridge!r}')
         self.Yn = Yn
-        self.latent_dim = int(latent_dim)
-        self.lengthscale = float(lengthscale)
-        self.ridge = float(ridge)
+        self.latent_dim = latent_dim
+        self.lengthscale = check_positive('lengthscale', lengthscale)
+        self.ridge = check_positive('ridge', ridge, strict=False)
         self.bias = bool(bias)
         self.K = rbf_kernel(Yn, Yn, self.lengthscale)
 
@@ -164,12 +160,7 @@ class BackConstraint:
             (with bias) or 0, flattened row-major (then ``b``).
 
         """
-        Z0 = np.asarray(Z0, dtype=float)
-        if Z0.shape != (self.n_rows, self.latent_dim):
-            raise ValueError(f'Z0 must have shape (N, Q) = ({self.n_rows}, {self.latent_dim}); '
-                             f'got {Z0.shape}')
-        if not np.all(np.isfinite(Z0)):
-            raise ValueError('Z0 must be finite')
+        Z0 = check_matrix('Z0', Z0, (self.n_rows, self.latent_dim), finite=True)
         b = Z0.mean(axis=0) if self.bias else np.zeros(self.latent_dim)
         ridge = self.ridge
         for _ in range(10):
@@ -221,10 +212,7 @@ class BackConstraint:
 
         """
         self._unpack(theta)
-        dZ = np.asarray(dZ, dtype=float)
-        if dZ.shape != (self.n_rows, self.latent_dim):
-            raise ValueError(f'dZ must have shape (N, Q) = ({self.n_rows}, {self.latent_dim}); '
-                             f'got {dZ.shape}')
+        dZ = check_matrix('dZ', dZ, (self.n_rows, self.latent_dim))
         return self._pack(self.K.T @ dZ, dZ.sum(axis=0))
 
     def encode(self, Y_new, theta):

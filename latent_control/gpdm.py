@@ -29,6 +29,7 @@ prior on (or another prior on location and scale): alone, shrinking the whole la
 configuration lowers this prior without bound through the ``log|K|`` term.
 """
 
+from latent_control.latent_checks import check_latent_dim, check_matrix, check_positive
 from latent_control.resampling import sequence_groups
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve, LinAlgError
@@ -114,15 +115,11 @@ class GPDMPrior:
 
     def __init__(self, sequences, latent_dim, *, lengthscale=np.sqrt(5.0), se_variance=0.01,
                  linear_variance=0.01, noise=1e-6, mode='differences', n_rows=None):
-        if int(latent_dim) != latent_dim or latent_dim < 1:
-            raise ValueError(f'latent_dim must be an integer >= 1; got {latent_dim!r}')
-        for name, value, strict in (('lengthscale', lengthscale, True),
-                                    ('se_variance', se_variance, False),
-                                    ('linear_variance', linear_variance, False),
-                                    ('noise', noise, True)):
-            if not np.isfinite(value) or value < 0 or (strict and value == 0):
-                kind = 'positive' if strict else 'non-negative'
-                raise ValueError(f'{name} must be a {kind} finite float; got {value!r}')
+        self.latent_dim = check_latent_dim(latent_dim)
+        self.lengthscale = check_positive('lengthscale', lengthscale)
+        self.se_variance = check_positive('se_variance', se_variance, strict=False)
+        self.linear_variance = check_positive('linear_variance', linear_variance, strict=False)
+        self.noise = check_positive('noise', noise)
         if mode not in _MODES:
             raise ValueError(f'mode must be one of {_MODES}; got {mode!r}')
         if sequences is None:
@@ -141,11 +138,6 @@ class GPDMPrior:
         if self.src.size == 0:
             raise ValueError('the GPDM prior needs at least one sequence with 2 or more points')
         self.n_rows = n
-        self.latent_dim = int(latent_dim)
-        self.lengthscale = float(lengthscale)
-        self.se_variance = float(se_variance)
-        self.linear_variance = float(linear_variance)
-        self.noise = float(noise)
         self.mode = mode
         self.last_jitter = 0.0
 
@@ -155,11 +147,7 @@ class GPDMPrior:
         return self.src.size
 
     def _check(self, Z):
-        Z = np.asarray(Z, dtype=float)
-        if Z.shape != (self.n_rows, self.latent_dim):
-            raise ValueError(f'Z must have shape (N, Q) = ({self.n_rows}, {self.latent_dim}); '
-                             f'got {Z.shape}')
-        return Z
+        return check_matrix('Z', Z, (self.n_rows, self.latent_dim))
 
     def _io(self, Z):
         X_in = Z[self.src]

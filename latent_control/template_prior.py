@@ -44,6 +44,7 @@ Sequences must have equal length; resample them first with
 :func:`latent_control.resampling.resample_sequences`.
 """
 
+from latent_control.latent_checks import check_latent_dim, check_matrix, check_positive
 from latent_control.resampling import sequence_groups
 import numpy as np
 
@@ -73,12 +74,10 @@ def diagonal_template(length, latent_dim, *, scale=1.0):
     """
     if int(length) != length or length < 2:
         raise ValueError(f'length must be an integer >= 2; got {length!r}')
-    if int(latent_dim) != latent_dim or latent_dim < 1:
-        raise ValueError(f'latent_dim must be an integer >= 1; got {latent_dim!r}')
-    if not np.isfinite(scale) or scale <= 0:
-        raise ValueError(f'scale must be a positive finite float; got {scale!r}')
+    latent_dim = check_latent_dim(latent_dim)
+    check_positive('scale', scale)
     line = scale * np.linspace(-1.0, 1.0, int(length))
-    return np.repeat(line[:, None], int(latent_dim), axis=1)
+    return np.repeat(line[:, None], latent_dim, axis=1)
 
 
 class TemplatePrior:
@@ -136,24 +135,15 @@ class TemplatePrior:
                 'latent_control.resampling.resample_sequences(Y, sequences, length)')
         if lengths[0] < 2:
             raise ValueError('the template prior needs sequences of at least 2 points')
-        if int(latent_dim) != latent_dim or latent_dim < 1:
-            raise ValueError(f'latent_dim must be an integer >= 1; got {latent_dim!r}')
-        if not np.isfinite(sigma2) or sigma2 <= 0:
-            raise ValueError(f'sigma2 must be a positive finite float; got {sigma2!r}')
-        self.latent_dim = int(latent_dim)
+        self.latent_dim = check_latent_dim(latent_dim)
+        self.sigma2 = check_positive('sigma2', sigma2)
         self.length = int(lengths[0])
         self.n_rows = seq.shape[0]
         self.index = np.stack(groups)
-        self.sigma2 = float(sigma2)
         if template is None:
             template = diagonal_template(self.length, self.latent_dim, scale=template_scale)
-        template = np.asarray(template, dtype=float)
-        if template.shape != (self.length, self.latent_dim):
-            raise ValueError(f'template must have shape (T, Q) = ({self.length}, '
-                             f'{self.latent_dim}); got {template.shape}')
-        if not np.all(np.isfinite(template)):
-            raise ValueError('template must be finite')
-        self.template = template
+        self.template = check_matrix('template', template, (self.length, self.latent_dim),
+                                     '(T, Q)', finite=True)
 
     @property
     def n_sequences(self):
@@ -161,10 +151,7 @@ class TemplatePrior:
         return self.index.shape[0]
 
     def _residuals(self, Z):
-        Z = np.asarray(Z, dtype=float)
-        if Z.shape != (self.n_rows, self.latent_dim):
-            raise ValueError(f'Z must have shape (N, Q) = ({self.n_rows}, {self.latent_dim}); '
-                             f'got {Z.shape}')
+        Z = check_matrix('Z', Z, (self.n_rows, self.latent_dim))
         return Z[self.index] - self.template[None]            # (S, T, Q)
 
     def value_and_grad(self, Z):
