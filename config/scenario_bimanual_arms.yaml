@@ -39,8 +39,8 @@ policy:
     rate: 100.0
     timeout: 12.0
     max_variance: 0.5
-    episodes: 400
-    steps: 400
+    episodes: 1000
+    steps: 500
     trials: 4
     seed: 0
 # Settings of the demo itself (not a node): number of keyframes taught, starts run.
