@@ -67,6 +67,7 @@ def test_synthetic_data_has_gplvm_covariance():
     assert np.max(np.abs(Y @ Y.T / 4000 - K)) < 0.12
 
 
+@pytest.mark.slow
 def test_constraint_fraction_quick():
     out = constraints.run(_args(tasks='bimanual_arms,lwr_plane'))
     for task in ('bimanual_arms', 'lwr_plane'):
@@ -85,6 +86,7 @@ def test_constraint_fraction_rejects_unknown_task():
         constraints.run(_args(tasks='bimanual_hands'))
 
 
+@pytest.mark.slow
 def test_encoders_quick_ml_most_accurate_gp_continuous():
     out = encoders_eval.run(_args(tasks='bimanual_arms,lwr_plane'))
     for task, res in out['tasks'].items():
