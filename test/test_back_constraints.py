@@ -4,6 +4,7 @@ from latent_control.back_constraints import BackConstraint, rbf_kernel, THESIS_L
 import numpy as np
 import pytest
 from scipy.optimize import check_grad
+from sequence_data import smooth_sequences
 
 
 def _data(N=30, D=5, seed=0):
@@ -106,20 +107,9 @@ def test_method_input_checks():
         bc.encode(np.full(3, np.inf), theta)
 
 
-def _sequence_data(S=4, T=15, D=7, seed=0):
-    """S sequences of T postures on a smooth 2-D (time, style) manifold in D dims."""
-    rng = np.random.default_rng(seed)
-    t = np.linspace(0, 1, T)
-    W = rng.standard_normal((3, D))
-    Y = np.concatenate([
-        np.tanh(np.stack([np.sin(2.5 * t + a), np.cos(1.5 * t) * (1 + a), a * t ** 2], 1) @ W)
-        for a in np.linspace(0, 1, S)])
-    return Y, np.repeat(np.arange(S), T)
-
-
 def test_bc_gplvm_encoder_reproduces_training_latent_points(tmp_path):
     gplvm = pytest.importorskip('latent_control.gplvm')
-    Y, seq = _sequence_data()
+    Y, seq = smooth_sequences()
     model = gplvm.GPLVM(2, init='pca', seed=0, back_constraints=True).fit(Y, seq, 200)
     assert model.n_iter_ > 10
     Z = model.encode(Y, method='bc')

@@ -1,18 +1,11 @@
 """Tests of latent_control.gpdm (GPDM dynamics prior, thesis 2.2.2.2)."""
 
+from gradcheck import assert_value_and_grad
 from latent_control.gpdm import GPDMPrior, transitions
 import numpy as np
 import pytest
 from scipy.stats import multivariate_normal
-
-
-def _central_diff(f, x, h=1e-6):
-    g = np.zeros_like(x)
-    for k in np.ndindex(x.shape):
-        e = np.zeros_like(x)
-        e[k] = h
-        g[k] = (f(x + e) - f(x - e)) / (2 * h)
-    return g
+from sequence_data import smooth_sequences
 
 
 def _naive_kernel(X, prior):
@@ -71,18 +64,14 @@ def test_gradient_matches_finite_differences(mode, params):
     seq = np.repeat([4, 2, 9], T)[rng.permutation(S * T)]
     prior = GPDMPrior(seq, Q, mode=mode, **params)
     Z = rng.standard_normal((S * T, Q))
-    _, grad = prior.value_and_grad(Z)
-    num = _central_diff(lambda x: prior.value_and_grad(x)[0], Z, h=1e-6)
-    np.testing.assert_allclose(grad, num, rtol=1e-4, atol=1e-6 * np.abs(grad).max())
+    assert_value_and_grad(prior.value_and_grad, Z, h=1e-6, rtol=1e-4)
 
 
 def test_three_latent_dims_gradient():
     rng = np.random.default_rng(5)
     prior = GPDMPrior(None, 3, n_rows=8, lengthscale=1.0, se_variance=1.0, noise=1e-3)
     Z = rng.standard_normal((8, 3))
-    _, grad = prior.value_and_grad(Z)
-    num = _central_diff(lambda x: prior.value_and_grad(x)[0], Z, h=1e-6)
-    np.testing.assert_allclose(grad, num, rtol=1e-4, atol=1e-6 * np.abs(grad).max())
+    assert_value_and_grad(prior.value_and_grad, Z, h=1e-6, rtol=1e-4)
 
 
 def test_smooth_sequences_are_more_probable_than_shuffled():
@@ -163,20 +152,9 @@ def test_wrong_latent_shape():
         prior.value_and_grad(np.zeros((8, 1)))
 
 
-def _sequence_data(S=4, T=15, D=7, seed=0):
-    """S sequences of T postures on a smooth 2-D (time, style) manifold in D dims."""
-    rng = np.random.default_rng(seed)
-    t = np.linspace(0, 1, T)
-    W = rng.standard_normal((3, D))
-    Y = np.concatenate([
-        np.tanh(np.stack([np.sin(2.5 * t + a), np.cos(1.5 * t) * (1 + a), a * t ** 2], 1) @ W)
-        for a in np.linspace(0, 1, S)])
-    return Y, np.repeat(np.arange(S), T)
-
-
 def test_gpdm_gplvm_smooths_latent_sequences():
     gplvm = pytest.importorskip('latent_control.gplvm')
-    Y, seq = _sequence_data()
+    Y, seq = smooth_sequences()
     plain = gplvm.GPLVM(2, init='pca', seed=0).fit(Y, seq, 300)
     dyn = gplvm.GPLVM(2, init='pca', seed=0, dynamics='gpdm').fit(Y, seq, 300)
     prior = GPDMPrior(seq, 2)

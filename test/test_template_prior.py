@@ -1,24 +1,17 @@
 """Tests of latent_control.template_prior (TmP-GPLVM prior, thesis eq. 4.4-4.8)."""
 
+from gradcheck import assert_value_and_grad
 from latent_control.template_prior import diagonal_template, TemplatePrior
 import numpy as np
 import pytest
 from scipy.stats import multivariate_normal
+from sequence_data import smooth_sequences
 
 
 def _interleaved_sequences(S, T, rng):
     """Labels of S sequences of length T, rows shuffled but time order kept per sequence."""
     seq = np.repeat(np.arange(S) * 3 + 1, T)
     return seq[rng.permutation(seq.size)]
-
-
-def _central_diff(f, x, h=1e-6):
-    g = np.zeros_like(x)
-    for k in np.ndindex(x.shape):
-        e = np.zeros_like(x)
-        e[k] = h
-        g[k] = (f(x + e) - f(x - e)) / (2 * h)
-    return g
 
 
 def test_diagonal_template():
@@ -53,10 +46,7 @@ def test_gradient_matches_finite_differences(sigma2):
     seq = _interleaved_sequences(S, T, rng)
     prior = TemplatePrior(seq, Q, sigma2=sigma2)
     Z = prior.initial_latent() + 1e-2 * rng.standard_normal((S * T, Q))
-    _, grad = prior.value_and_grad(Z)
-    h = 1e-3 * np.sqrt(sigma2)
-    num = _central_diff(lambda x: prior.value_and_grad(x)[0], Z, h=h)
-    np.testing.assert_allclose(grad, num, rtol=1e-5, atol=1e-6 * np.abs(grad).max())
+    assert_value_and_grad(prior.value_and_grad, Z, h=1e-3 * np.sqrt(sigma2), rtol=1e-5)
 
 
 def test_translated_copies_minimise_for_given_sequence_means():
@@ -145,17 +135,6 @@ def test_wrong_latent_shape():
         prior.value_and_grad(np.zeros((8, 3)))
 
 
-def _sequence_data(S=5, T=15, D=7, seed=0):
-    """S sequences of T postures on a smooth 2-D (time, style) manifold in D dims."""
-    rng = np.random.default_rng(seed)
-    t = np.linspace(0, 1, T)
-    W = rng.standard_normal((3, D))
-    Y = np.concatenate([
-        np.tanh(np.stack([np.sin(2.5 * t + a), np.cos(1.5 * t) * (1 + a), a * t ** 2], 1) @ W)
-        for a in np.linspace(0, 1, S)])
-    return Y, np.repeat(np.arange(S), T)
-
-
 def _interleave(seq, rng):
     """Row order that interleaves the sequences but keeps time order inside each."""
     slots = rng.permutation(len(seq))
@@ -183,7 +162,7 @@ def test_project_gives_translated_copies_with_the_same_means():
 def test_tmp_gplvm_from_random_init_gives_translated_copies(seed):
     gplvm = pytest.importorskip('latent_control.gplvm')
     initialisations = pytest.importorskip('latent_control.initialisations')
-    Y, seq = _sequence_data()
+    Y, seq = smooth_sequences(S=5)
     order = _interleave(seq, np.random.default_rng(seed))   # rows of sequences interleaved
     Y, seq = Y[order], seq[order]
     prior = TemplatePrior(seq, 2, sigma2=1e-3)
