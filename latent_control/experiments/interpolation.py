@@ -453,6 +453,7 @@ def _sweep(args, *, dmp):
               'n_targets': {}}
     kinds = ['dmp'] if dmp else ['linear', 'spline']
     figure_data = {}
+    failures = result['failures'] = []
     for set_name in sets:
         if set_name not in SETS:
             raise ValueError(f'unknown set {set_name!r}; expected one of {tuple(SETS)}')
@@ -468,8 +469,7 @@ def _sweep(args, *, dmp):
             tag = 'noisy' if noisy else 'noise-free'
             rng = np.random.default_rng(args.seed + 1)
             data = _noisy(Q, rng) if noisy else Q
-            ratio = {f'{m}/{k}': [] for m in methods for k in kinds
-                     if not (m == 'joint' and k == 'spline' and dmp)}
+            ratio = {f'{m}/{k}': [] for m in methods for k in kinds}
             rmse = {key: [] for key in ratio}
             seconds = {m: 0.0 for m in methods}
             counts = []
@@ -478,23 +478,36 @@ def _sweep(args, *, dmp):
                 counts.append(int(targets.size))
                 truth = Q[targets]
                 for method in methods:
-                    fitted = _Fitted(method, data[kept], seed=args.seed,
-                                     max_iter=args.max_iter,
-                                     mds_starts=getattr(args, 'mds_starts', 5),
-                                     tmp_sigma2=_tmp_sigma2(args, dmp))
+                    try:
+                        fitted = _Fitted(method, data[kept], seed=args.seed,
+                                         max_iter=args.max_iter,
+                                         mds_starts=getattr(args, 'mds_starts', 5),
+                                         tmp_sigma2=_tmp_sigma2(args, dmp))
+                        scores = {}
+                        for kind in kinds:
+                            if dmp:
+                                Z, learnt = _dmp_generate(fitted.latent, kept, targets)
+                            else:
+                                Z = interpolate_between(kept, fitted.latent, targets, kind)
+                            scores[kind] = score_trajectories(robot, fitted.decode(Z), truth)
+                    except (ValueError, ArithmeticError, np.linalg.LinAlgError,
+                            RuntimeError) as err:
+                        # a failed fit counts as no success and is reported
+                        failures.append({'set': set_name, 'noise': tag, 'width': width,
+                                         'method': method,
+                                         'error': f'{type(err).__name__}: {err}'[:300]})
+                        for kind in kinds:
+                            ratio[f'{method}/{kind}'].append(0.0)
+                            rmse[f'{method}/{kind}'].append(float('nan'))
+                        continue
                     seconds[method] += fitted.seconds
-                    for kind in kinds:
-                        if dmp:
-                            Z, learnt = _dmp_generate(fitted.latent, kept, targets)
-                        else:
-                            Z = interpolate_between(kept, fitted.latent, targets, kind)
-                        score = score_trajectories(robot, fitted.decode(Z), truth)
+                    for kind, score in scores.items():
                         key = f'{method}/{kind}'
                         ratio[key].append(float(np.mean(score['success'])))
                         rmse[key].append(float(np.median(score['task_rmse'])))
-                        if dmp and width == args.figure_width:
-                            figure_data[(set_name, tag, method)] = (
-                                fitted, kept, targets, Z, learnt, truth)
+                    if dmp and width == args.figure_width:
+                        figure_data[(set_name, tag, method)] = (
+                            fitted, kept, targets, Z, learnt, truth)
             ref = {k: ratio[f'joint/{k}'] for k in kinds if f'joint/{k}' in ratio}
             pv = {}
             for key, vals in ratio.items():
