@@ -184,3 +184,17 @@ def test_make_continuous_keeps_kinematics_and_removes_branch_jumps(robot, small_
     smooth = ip.make_continuous(flipped)
     np.testing.assert_allclose(smooth, small_set, atol=1e-9)
     np.testing.assert_allclose(robot.swivel(smooth), robot.swivel(flipped), atol=1e-9)
+
+
+def test_failed_fit_is_recorded_as_no_success(fake_demos, monkeypatch):
+    real = ip._Fitted
+
+    def flaky(method, train, **kw):
+        if method == 'pca':
+            raise np.linalg.LinAlgError('not positive definite')
+        return real(method, train, **kw)
+    monkeypatch.setattr(ip, '_Fitted', flaky)
+    res = ip.run_interpolation(_args(methods='joint,pca', sets='position', noise='free'))
+    assert res['ratio']['position']['noise-free']['pca/linear'] == [0.0, 0.0]
+    assert len(res['failures']) == 2 and res['failures'][0]['method'] == 'pca'
+    assert res['ratio']['position']['noise-free']['joint/spline'][0] == 1.0
