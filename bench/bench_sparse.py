@@ -76,13 +76,13 @@ def synthetic(N, D=20, seed=0):
 
 
 def gplvm_samples(N=1000, D=20, lengthscale=1.41, noise=0.01, seed=0):
-    """Return a GPLVM draw (thesis 3.3.1): Z ~ N(0, I) 2-D, Y ~ GP(SE l) + noise."""
+    """Return a GPLVM draw (thesis 3.3.1) Y = F + noise and its noise-free F, (N, D) each."""
     from latent_control.kernels import kernel_matrix, KernelParams
     rng = np.random.default_rng(seed)
     Z = rng.standard_normal((N, 2))
     K = kernel_matrix(Z, KernelParams(1.0, lengthscale, 1e-6, 1e-6))
-    Y = np.linalg.cholesky(K) @ rng.standard_normal((N, D))
-    return Y + noise * rng.standard_normal((N, D))
+    F = np.linalg.cholesky(K) @ rng.standard_normal((N, D))
+    return F + noise * rng.standard_normal((N, D)), F
 
 
 def recording(N=12000, D=19, rate=100.0, n_demos=6, seed=0):
@@ -222,12 +222,13 @@ def work_accuracy(data, M, max_iter, seed):
     from latent_control.sparse_gplvm import (
         BoundWorkspace, kmeans_inducing, sparse_bound, SparseGPLVM)
     if data == 'synthetic':
-        Y, seq = gplvm_samples(1000, 20, seed=seed), None
+        (Y, clean), seq = gplvm_samples(1000, 20, seed=seed), None
     else:
         from latent_control.demonstrations import make_demonstrations
         noise = 0.0 if data.endswith('clean') else 0.01
         demo = make_demonstrations('lwr_alpha', samples=28, noise=noise)
         Y, seq = demo.Y, demo.sequences
+        clean = demo.info.get('Y_clean', Y)
     N = len(Y)
     out = {'data': data, 'N': int(N), 'D': int(Y.shape[1]), 'M': M, 'max_iter': max_iter}
     models = {}
@@ -238,13 +239,16 @@ def work_accuracy(data, M, max_iter, seed):
         models[name] = model
         out[name] = {'seconds': time.perf_counter() - t0,
                      'loglik_per_point': model.log_likelihood(include_priors=False) / N,
-                     'reconstruction_rmse': rmse(mean, Y), 'noise': model.kernel_.noise,
+                     'reconstruction_rmse': rmse(mean, Y), 'rmse_to_clean': rmse(mean, clean),
+                     'noise': model.kernel_.noise,
                      'n_fev': model.n_fev_}
     f, s = out['full'], out['sparse']
     out['loglik_rel_diff'] = abs(s['loglik_per_point'] - f['loglik_per_point']) / abs(
         f['loglik_per_point'])
     out['rmse_rel_diff'] = (s['reconstruction_rmse'] - f['reconstruction_rmse']) / max(
         f['reconstruction_rmse'], 1e-300)
+    out['rmse_clean_rel_diff'] = (s['rmse_to_clean'] - f['rmse_to_clean']) / max(
+        f['rmse_to_clean'], 1e-300)
     full = models['full']
     Z, p = full.latent_, full.kernel_
     ws = BoundWorkspace(full._Yn, M, 2)
@@ -403,14 +407,19 @@ def print_table(res):
     if 'accuracy' in res:
         print('\n4. sparse (M = 100) vs full GPLVM, N ~ 1,000, both from PCA; "same Z" = bound '
               "at the full model's latent points and hyperparameters")
-        print(f'{"data":>15} {"full ll/N":>10} {"sparse ll/N":>12} {"rel":>7} {"same Z":>7} '
-              f'{"full rmse":>10} {"sparse rmse":>12} {"rel":>7} {"full s":>7} {"sparse s":>8}')
+        print(f'{"data":>15} {"full ll/N":>10} {"sparse ll/N":>12} {"rel":>7} {"same Z":>8} '
+              f'{"full rmse":>10} {"sparse rmse":>12} {"rel":>8} {"to clean":>9} {"rel":>8} '
+              f'{"full s":>7} {"sparse s":>8}')
         for r in res['accuracy']['rows']:
             f, s = r['full'], r['sparse']
             print(f'{r["data"]:>15} {f["loglik_per_point"]:10.4f} {s["loglik_per_point"]:12.4f} '
-                  f'{100 * r["loglik_rel_diff"]:6.2f}% {100 * r["same_points_rel_gap"]:6.2f}% '
+                  f'{100 * r["loglik_rel_diff"]:6.2f}% {100 * r["same_points_rel_gap"]:7.2f}% '
                   f'{f["reconstruction_rmse"]:10.5f} {s["reconstruction_rmse"]:12.5f} '
-                  f'{100 * r["rmse_rel_diff"]:+6.2f}% {f["seconds"]:7.1f} {s["seconds"]:8.1f}')
+                  f'{100 * r["rmse_rel_diff"]:+7.2f}% {s["rmse_to_clean"]:9.5f} '
+                  f'{100 * r["rmse_clean_rel_diff"]:+7.2f}% {f["seconds"]:7.1f} '
+                  f'{s["seconds"]:8.1f}')
+        print('   rmse: to the fitted postures; "to clean": sparse model to the noise-free '
+              "postures, rel = against the full model's")
     if 'constraint' in res:
         c = res['constraint']
         print(f'\n5. lwr_plane within 3 mm (Table 5.3), N = 100, {c["trials"]} trials: full '

@@ -752,7 +752,9 @@ class SparseGPLVM(GPLVM):
     def _fun(self, x):
         lat, Z, U, theta = self._unpack(x)
         try:
-            nll, prior, dZ, dU, dlog = self._sparse_terms(Z, U, theta)
+            # line searches probe wild points: overflow there just makes f non-finite
+            with np.errstate(over='ignore', invalid='ignore', divide='ignore'):
+                nll, prior, dZ, dU, dlog = self._sparse_terms(Z, U, theta)
         except (np.linalg.LinAlgError, ValueError, FloatingPointError):
             self._n_failures += 1
             return 1e300, np.zeros_like(x)
