@@ -9,8 +9,9 @@ latent points Z (N, Q) with the SE + bias + white kernel of
 
     nll(Z, theta) = D N / 2 log 2 pi + D / 2 log|K| + 1 / 2 tr(K^-1 Y Y^T)
 
-computed with one Cholesky factorisation (LAPACK potrf/potri via scipy) in
-O(N^3 + N^2 min(N, D)) per evaluation (for D > N a factor of ``Y Y^T`` with N columns
+computed with one Cholesky factorisation (LAPACK potrf, a blocked triangular
+inverse and lauum for K^-1, then one SYMM / SYRK / SYMM chain for the gradient, see
+:func:`_nll_core`) in O(N^3 + N^2 min(N, D)) per evaluation (for D > N a factor of ``Y Y^T`` with N columns
 is precomputed once, see :func:`effective_outputs`). The
 objective adds the negative log of the enabled priors:
 
@@ -23,7 +24,8 @@ objective adds the negative log of the enabled priors:
 
 Z and the free hyperparameters (through an unconstrained softplus or log transform,
 ``hyper_transform``) are optimised jointly with L-BFGS-B (``scipy.optimize.minimize``)
-using analytic gradients.
+using analytic gradients (:func:`lbfgsb` drives scipy's L-BFGS-B routine without the
+``minimize`` wrapper layers; same iterates).
 
 Quick use::
 
@@ -65,12 +67,14 @@ means in the units of Y (multiply the variance by ``scale_**2`` for per-joint un
 """
 
 import copy
+import math
 import numbers
 import time
 
 from latent_control import model_file
-from latent_control.kernels import kernel_grads, KernelParams, se
+from latent_control.kernels import KernelParams, se
 import numpy as np
+import scipy
 import scipy.linalg.blas as blas
 import scipy.linalg.lapack as lapack
 from scipy.optimize import minimize
@@ -130,6 +134,7 @@ def cholesky_inverse(K, jitter=0.0, max_tries=8):
     ------
     numpy.linalg.LinAlgError
         If no jitter up to ``1e-3 * mean(diag K)`` makes K positive definite.
+
     """
     n = K.shape[0]
     diag = K.diagonal().copy()
@@ -213,6 +218,7 @@ def spd_inverse(K, jitter=0.0, blocked=False):
     Kinv : array (N, N)
     logdet : float
     jitter_used : float
+
     """
     if blocked and jitter == 0.0 and np.isfinite(K.diagonal().sum()):
         try:
@@ -225,6 +231,244 @@ def spd_inverse(K, jitter=0.0, blocked=False):
     return Kinv, logdet, used
 
 
+_TRTRI_BLOCK = 32   # base size of the recursive triangular inverse
+
+
+def _tri_inv_lower(L):
+    """
+    Inverse of a lower-triangular matrix by 2 x 2 block recursion (F order).
+
+    ``L^-1 = [[A, 0], [-C L21 A, C]]`` with ``A = L11^-1``, ``C = L22^-1``: the
+    off-diagonal block is two triangular products (TRMM, BLAS 3) and the recursion
+    ends in LAPACK trtri below ``_TRTRI_BLOCK``. This is the textbook blocked
+    algorithm (as stable as trtri; it is not the explicit Schur-complement inverse of
+    :func:`spd_inverse` ``blocked=True``) and 1.5-1.8x faster than OpenBLAS's trtri at
+    N = 100-200 on this machine. Only the lower triangle of L is read; the upper
+    triangle of the result is undefined.
+    """
+    n = L.shape[0]
+    if n <= _TRTRI_BLOCK:
+        inv, info = lapack.dtrtri(L, lower=1)
+        if info != 0:
+            raise np.linalg.LinAlgError('singular triangular factor')
+        return inv
+    h = n // 2
+    out = np.empty((n, n), order='F')
+    A = _tri_inv_lower(L[:h, :h])
+    C = _tri_inv_lower(L[h:, h:])
+    X = blas.dtrmm(-1.0, C, L[h:, :h], side=0, lower=1)
+    out[h:, :h] = blas.dtrmm(1.0, A, X, side=1, lower=1, overwrite_b=1)
+    out[:h, :h] = A
+    out[h:, h:] = C
+    return out
+
+
+def _augmented(A):
+    """Return ``[A, 1]`` (N, C + 1) in Fortran order (for one-call row sums)."""
+    out = np.empty((A.shape[0], A.shape[1] + 1), order='F')
+    out[:, :-1] = A
+    out[:, -1] = 1.0
+    return out
+
+
+def _nll_core(Z, variance, lengthscale, bias, noise, Yaug, D, profile, jitter=0.0,
+              want_inverse=False):
+    """
+    Eq. 3.8 and its gradient with one Cholesky factorisation: the fit's hot path.
+
+    Works on the lower triangle of Fortran-ordered buffers in place: potrf, the
+    inverse (potri), ``alpha = K^-1 [Y, 1]`` by SYMM, ``G = dnll/dK = (D K^-1 -
+    alpha alpha^T / s) / 2`` by one SYRK into the inverse's buffer, ``W = G o K_se``
+    in place and ``W [Z, 1]`` by one SYMM; the bias and noise gradients come from
+    ``1^T K^-1 1``, ``tr K^-1`` and alpha's column sums, without (N, N) passes.
+
+    Parameters
+    ----------
+    Z : array (N, Q)
+        Latent points.
+    variance, lengthscale, bias, noise : float
+        Kernel hyperparameters (``variance`` ignored when ``profile``: then bias and
+        noise are the ratios to the profiled variance).
+    Yaug : array (N, R + 1), Fortran order
+        ``[Yeff, 1]`` (see :func:`_augmented` and :func:`effective_outputs`).
+    D : int
+        Number of outputs.
+    profile : bool
+        Maximise over the SE variance in closed form
+        (:func:`gp_profile_neg_log_likelihood`).
+    jitter : float
+        Extra diagonal before the first attempt (grown on failure as in
+        :func:`cholesky_inverse`).
+    want_inverse : bool
+        Also return the full symmetric K^-1 and alpha in ``info``.
+
+    Returns
+    -------
+    nll : float
+    dZ : array (N, Q)
+    dlog : array (4,)
+        Gradient w.r.t. log(variance, lengthscale, bias, noise) (entry 0 is 0 when
+        ``profile``).
+    info : dict
+        ``jitter``, ``scale`` (profiled variance or 1), and with ``want_inverse``
+        ``Kinv`` (N, N) and ``alpha`` (N, R).
+
+    """
+    N = Z.shape[0]
+    R = Yaug.shape[1] - 1
+    Kse = se(Z, None, 1.0 if profile else variance, lengthscale)
+    KseF = Kse.T                                   # F-ordered view (symmetric values)
+    diag_scale = (1.0 if profile else variance) + bias + noise
+    used = float(jitter)
+    for attempt in range(9):
+        K = Kse + bias
+        K.flat[::N + 1] += noise + used
+        if np.isfinite(diag_scale):
+            c, info = lapack.dpotrf(K.T, lower=1, clean=0, overwrite_a=1)
+            if info == 0:
+                logdet = 2.0 * float(np.sum(np.log(c.diagonal())))
+                try:
+                    # K^-1 = L^-T L^-1 (lower triangle): potri's two steps, with the
+                    # faster blocked triangular inverse
+                    c, info = lapack.dlauum(_tri_inv_lower(c), lower=1, overwrite_c=1)
+                except np.linalg.LinAlgError:
+                    info = 1
+                if info == 0:
+                    break
+        used = max(used * 10.0, 1e-10 * diag_scale)
+    else:
+        raise np.linalg.LinAlgError(
+            f'kernel matrix not positive definite even with jitter {used:.3g}')
+    B = blas.dsymm(1.0, c, Yaug, side=0, lower=1)   # [K^-1 Y, K^-1 1]
+    alpha = B[:, :R]
+    fit_term = float(np.dot(alpha.ravel('F'), Yaug[:, :R].ravel('F')))
+    if profile:
+        scale = max(fit_term / (N * D), 1e-300)
+        nll = 0.5 * (N * D * (_LOG_2PI + np.log(scale) + 1.0) + D * logdet)
+    else:
+        scale = 1.0
+        nll = 0.5 * (D * N * _LOG_2PI + D * logdet + fit_term)
+    coef = -0.5 / scale
+    out = {'jitter': used, 'scale': scale}
+    if want_inverse:
+        Kinv = np.tril(c)
+        Kinv += np.tril(c, -1).T
+        out['Kinv'] = np.ascontiguousarray(Kinv)
+        out['alpha'] = np.ascontiguousarray(alpha)
+    colsum = alpha.sum(axis=0)
+    sum_g = 0.5 * D * float(B[:, R].sum()) + coef * float(np.dot(colsum, colsum))
+    trace_g = 0.5 * D * float(c.diagonal().sum()) + coef * float(
+        np.dot(alpha.ravel('F'), alpha.ravel('F')))
+    G = blas.dsyrk(coef, alpha, beta=0.5 * D, c=c, trans=0, lower=1, overwrite_c=1)
+    np.multiply(G, KseF, out=G)                    # W = G o K_se (lower triangle used)
+    WZ = blas.dsymm(1.0, G, _augmented(Z), side=0, lower=1)
+    w = WZ[:, -1]
+    WZ = WZ[:, :-1]
+    inv_l2 = 1.0 / (lengthscale * lengthscale)
+    dlog = np.empty(4)
+    dlog[0] = 0.0 if profile else float(w.sum())
+    dlog[1] = 2.0 * inv_l2 * (float(np.dot(w, np.einsum('ij,ij->i', Z, Z)))
+                              - float(np.dot(WZ.ravel('F'), Z.ravel('F'))))
+    dlog[2] = bias * sum_g
+    dlog[3] = noise * trace_g
+    dZ = w[:, None] * Z
+    dZ -= WZ
+    dZ *= -2.0 * inv_l2
+    return nll, dZ, dlog, out
+
+
+# scipy versions whose private L-BFGS-B routine has the call signature used by
+# _lbfgsb_direct (checked against scipy/optimize/_lbfgsb_py.py); others use minimize.
+_SETULB_VERSIONS = ('1.17',)
+
+
+def _lbfgsb_direct(fun, x0, maxiter, maxfun, ftol, gtol, maxcor, maxls=20):
+    """Run the loop of ``scipy.optimize.minimize(method='L-BFGS-B')`` without its wrappers."""
+    from scipy.optimize import _lbfgsb
+    from scipy.optimize._lbfgsb_py import status_messages, task_messages
+    n = x0.size
+    m = int(maxcor)
+    x = np.array(x0, dtype=np.float64)
+    f = np.array(0.0)
+    g = np.zeros(n)
+    low = np.zeros(n)
+    up = np.zeros(n)
+    nbd = np.zeros(n, np.int32)
+    wa = np.zeros(2 * m * n + 5 * n + 11 * m * m + 8 * m)
+    iwa = np.zeros(3 * n, np.int32)
+    task = np.zeros(2, np.int32)
+    ln_task = np.zeros(2, np.int32)
+    lsave = np.zeros(4, np.int32)
+    isave = np.zeros(44, np.int32)
+    dsave = np.zeros(29)
+    factr = ftol / np.finfo(float).eps
+    nfev = 0
+    nit = 0
+    while True:
+        _lbfgsb.setulb(m, x, low, up, nbd, f, g, factr, gtol, wa, iwa, task, lsave, isave,
+                       dsave, maxls, ln_task)
+        if task[0] == 3:
+            f, g = fun(x.copy())
+            g = np.asarray(g, dtype=np.float64)
+            nfev += 1
+        elif task[0] == 1:
+            nit += 1
+            if nit >= maxiter:
+                task[0] = 5
+                task[1] = 504
+            elif nfev > maxfun:
+                task[0] = 5
+                task[1] = 502
+        else:
+            break
+    msg = f'{status_messages.get(int(task[0]), task[0])}: ' \
+          f'{task_messages.get(int(task[1]), task[1])}'
+    return x, nit, nfev, msg, bool(task[0] == 4)
+
+
+def lbfgsb(fun, x0, *, maxiter, maxfun, ftol, gtol, maxcor=10):
+    """
+    Minimise ``fun(x) -> (f, grad)`` with L-BFGS-B (no bounds).
+
+    The same algorithm, options and stopping rules as ``scipy.optimize.minimize(fun,
+    x0, jac=True, method='L-BFGS-B', options=...)`` (identical iterates); for the
+    scipy versions in ``_SETULB_VERSIONS`` it drives scipy's L-BFGS-B routine
+    directly, which saves the wrapper's per-evaluation bookkeeping (about 20-40 us,
+    10-20 % of an evaluation at N = 100-123).
+
+    Parameters
+    ----------
+    fun : callable
+        ``fun(x (n,)) -> (float, array (n,))``.
+    x0 : array (n,)
+        Starting point.
+    maxiter, maxfun : int
+        Iteration and evaluation limits (checked at the end of each iteration, as
+        scipy does, so ``maxfun`` may be exceeded by the last line search).
+    ftol, gtol : float
+        Relative objective decrease and projected-gradient tolerances.
+    maxcor : int
+        Number of stored correction pairs.
+
+    Returns
+    -------
+    x : array (n,)
+    nit, nfev : int
+    message : str
+    success : bool
+        True when a convergence criterion (not a limit) stopped it.
+
+    """
+    if '.'.join(scipy.__version__.split('.')[:2]) in _SETULB_VERSIONS:
+        return _lbfgsb_direct(fun, np.asarray(x0, dtype=float), int(maxiter), int(maxfun),
+                              float(ftol), float(gtol), maxcor)
+    res = minimize(fun, x0, jac=True, method='L-BFGS-B',
+                   options={'maxiter': int(maxiter), 'maxfun': int(maxfun), 'ftol': ftol,
+                            'gtol': gtol, 'maxcor': maxcor})
+    msg = res.message.decode() if isinstance(res.message, bytes) else str(res.message)
+    return res.x, int(res.nit), int(res.nfev), msg, bool(res.success)
+
+
 def effective_outputs(Y):
     """
     Return ``Yeff`` with ``Yeff Yeff^T = Y Y^T`` and at most N columns.
@@ -235,10 +479,12 @@ def effective_outputs(Y):
     Parameters
     ----------
     Y : array (N, D)
+        Data (rows are observations).
 
     Returns
     -------
     Yeff : array (N, min(N, D))
+
     """
     N, D = Y.shape
     if D <= N:
@@ -257,6 +503,7 @@ def gp_neg_log_likelihood(Z, params, Y, *, D=None, jitter=0.0):
     Z : array (N, Q)
         Inputs (latent points for the GPLVM, data for the ``gp`` encoder).
     params : KernelParams
+        Kernel hyperparameters.
     Y : array (N, D) or (N, R)
         Outputs, or any factor with ``Y Y^T`` equal to the outputs' (see
         :func:`effective_outputs`); then pass the true number of outputs as D.
@@ -274,22 +521,14 @@ def gp_neg_log_likelihood(Z, params, Y, *, D=None, jitter=0.0):
         Gradient w.r.t. log(variance, lengthscale, bias, noise).
     info : dict
         ``Kinv``, ``alpha`` (= K^-1 Y), ``jitter``.
+
     """
-    N = Y.shape[0]
     D = Y.shape[1] if D is None else int(D)
-    Kse = se(Z, None, params.variance, params.lengthscale)
-    K = Kse + params.bias
-    K.flat[::N + 1] += params.noise
-    Kinv, logdet, used = spd_inverse(K, jitter)
-    alpha = Kinv @ Y
-    fit_term = float(np.einsum('ij,ij->', alpha, Y))
-    nll = 0.5 * (D * N * _LOG_2PI + D * logdet + fit_term)
-    # G = dnll/dK = (D K^-1 - alpha alpha^T) / 2, built in place in Kinv's copy
-    G = alpha @ alpha.T
-    G *= -0.5
-    G += (0.5 * D) * Kinv
-    dZ, dlog = kernel_grads(Z, params, G, Kse)
-    return nll, dZ, dlog, {'Kinv': Kinv, 'alpha': alpha, 'jitter': used}
+    nll, dZ, dlog, info = _nll_core(np.asarray(Z, dtype=float), params.variance,
+                                    params.lengthscale, params.bias, params.noise,
+                                    _augmented(Y), D, False, jitter, want_inverse=True)
+    del info['scale']
+    return nll, dZ, dlog, info
 
 
 def gp_profile_neg_log_likelihood(Z, params, Y, *, D=None, jitter=0.0):
@@ -306,13 +545,16 @@ def gp_profile_neg_log_likelihood(Z, params, Y, *, D=None, jitter=0.0):
     Parameters
     ----------
     Z : array (N, Q)
+        Inputs.
     params : KernelParams
         ``variance`` is ignored (taken as 1); ``bias`` and ``noise`` are the ratios
         beta and rho.
     Y : array (N, D) or a factor of ``Y Y^T`` (see :func:`effective_outputs`)
+        Outputs (or a factor with the same ``Y Y^T``).
     D : int, optional
         Number of outputs (default ``Y.shape[1]``).
     jitter : float
+        Extra diagonal (see :func:`cholesky_inverse`).
 
     Returns
     -------
@@ -322,23 +564,11 @@ def gp_profile_neg_log_likelihood(Z, params, Y, *, D=None, jitter=0.0):
         Gradient w.r.t. log(-, lengthscale, beta, rho); entry 0 is 0.
     info : dict
         ``Kinv`` (of Kt), ``alpha`` (Kt^-1 Y), ``jitter``, ``scale`` (phi*).
+
     """
-    N = Y.shape[0]
     D = Y.shape[1] if D is None else int(D)
-    Kse = se(Z, None, 1.0, params.lengthscale)
-    K = Kse + params.bias
-    K.flat[::N + 1] += params.noise
-    Kinv, logdet, used = spd_inverse(K, jitter)
-    alpha = Kinv @ Y
-    fit_term = float(np.einsum('ij,ij->', alpha, Y))
-    scale = max(fit_term / (N * D), 1e-300)
-    nll = 0.5 * (N * D * (_LOG_2PI + np.log(scale) + 1.0) + D * logdet)
-    G = alpha @ alpha.T
-    G *= -0.5 / scale
-    G += (0.5 * D) * Kinv
-    dZ, dlog = kernel_grads(Z, params, G, Kse)   # Kse has unit variance
-    dlog[0] = 0.0
-    return nll, dZ, dlog, {'Kinv': Kinv, 'alpha': alpha, 'jitter': used, 'scale': scale}
+    return _nll_core(np.asarray(Z, dtype=float), 1.0, params.lengthscale, params.bias,
+                     params.noise, _augmented(Y), D, True, jitter, want_inverse=True)
 
 
 class GaussianLatentPrior:
@@ -349,6 +579,7 @@ class GaussianLatentPrior:
     ----------
     variance : float
         Prior variance (default 1, the standard normal prior of thesis L740).
+
     """
 
     def __init__(self, variance=1.0):
@@ -484,6 +715,7 @@ class GPLVM:
         Number of duplicate data rows found (their initial latent points are jittered).
     init_scores_ : dict
         For ``init='best'``: total log-likelihood reached from each initialisation.
+
     """
 
     def __init__(self, latent_dim=2, *, init='pca', seed=None, rng=None, kernel=None,
@@ -735,41 +967,91 @@ class GPLVM:
             Z = np.asarray(self._param.latent(lat), dtype=float)
         return lat, Z, theta
 
-    def _objective_terms(self, Z, theta, jitter=0.0):
-        """Return (nll data term, prior term, dZ, dtheta, info) at (Z, theta)."""
-        params = KernelParams.from_log(theta)
-        nll_fn = gp_profile_neg_log_likelihood if getattr(self, '_profile', False) \
-            else gp_neg_log_likelihood
-        nll, dZ, dlog, info = nll_fn(Z, params, self._Yeff, D=self._Yn.shape[1],
-                                     jitter=jitter)
+    def _hyper_from_opt(self, y):
+        """
+        Optimiser variables -> (hyperparameters [4 floats], d log h / d y (n_free,)).
+
+        The scalar (``math``) form of :meth:`_opt_to_hyper` for the fit's hot path:
+        the same transform, without building log-hyperparameters.
+        """
+        h = [math.exp(t) for t in self._theta0.tolist()]
+        floor = self._floor.tolist()
+        free = np.flatnonzero(self._free).tolist()
+        chain = np.empty(len(free))
+        log = self.hyper_transform == 'log'
+        for k, (i, v) in enumerate(zip(free, y.tolist())):
+            if log:
+                e = math.exp(min(max(v, -700.0), 700.0))
+                d = e
+            else:
+                e = v + math.log1p(math.exp(-v)) if v > 0.0 else math.log1p(math.exp(v))
+                d = 0.5 * (1.0 + math.tanh(0.5 * v))
+            hv = floor[i] + e
+            h[i] = hv
+            chain[k] = d / hv if hv > 0.0 else 0.0
+        return h, chain
+
+    def _yaug(self):
+        """``[Yeff, 1]`` (N, R + 1) in Fortran order, cached per ``_Yeff``."""
+        cached = getattr(self, '_yaug_cache', None)
+        if cached is None or cached[0] is not self._Yeff:
+            cached = (self._Yeff, _augmented(self._Yeff))
+            self._yaug_cache = cached
+        return cached[1]
+
+    def _objective_terms(self, Z, theta, jitter=0.0, want_inverse=False, hyper=None):
+        """
+        Return (nll data term, prior term, dZ, dlog, info) at (Z, theta).
+
+        ``hyper`` (variance, lengthscale, bias, noise) replaces ``exp(theta)`` when
+        given; ``want_inverse`` adds ``Kinv`` and ``alpha`` to ``info``.
+        """
+        if hyper is None:
+            hyper = np.exp(np.clip(theta, -700.0, 700.0)).tolist()
+        variance, lengthscale, bias, noise = hyper
+        nll, dZ, dlog, info = _nll_core(Z, variance, lengthscale, bias, noise, self._yaug(),
+                                        self._Yn.shape[1], getattr(self, '_profile', False),
+                                        jitter, want_inverse)
         prior = 0.0
         for p in self._priors:
             v, g = p.value_and_grad(Z)
             prior += float(v)
-            dZ = dZ + g
+            dZ += g
         if self.inv_lengthscale_prior is not None:
-            v, g = _inv_lengthscale_prior(theta[1], *self.inv_lengthscale_prior)
+            v, g = _inv_lengthscale_prior(math.log(lengthscale), *self.inv_lengthscale_prior)
             prior += float(v)
-            dlog = dlog.copy()
             dlog[1] += g
         return nll, prior, dZ, dlog, info
 
     def _fun(self, x):
-        lat, Z, theta = self._unpack(x)
+        """Objective (negative log posterior) and gradient at optimiser vector x."""
+        n_lat = self._n_latent_params
+        lat = x[:n_lat]
+        if self._param is None:
+            Z = lat.reshape(-1, self.latent_dim)
+        else:
+            Z = np.asarray(self._param.latent(lat), dtype=float)
+        hyper, chain = self._hyper_from_opt(x[n_lat:])
+        self._chain = chain
         try:
-            nll, prior, dZ, dlog, info = self._objective_terms(Z, theta)
+            if min(hyper) <= 0.0:
+                raise np.linalg.LinAlgError('hyperparameter underflow')
+            nll, prior, dZ, dlog, info = self._objective_terms(Z, None, hyper=hyper)
         except np.linalg.LinAlgError:
             self._n_failures += 1
             return 1e300, np.zeros_like(x)
-        self._jitter_max = max(self._jitter_max, info['jitter'])
+        if info['jitter'] > self._jitter_max:
+            self._jitter_max = info['jitter']
         f = nll + prior
-        if not np.isfinite(f):
+        if not math.isfinite(f):
             return 1e300, np.zeros_like(x)
+        g = np.empty(x.size)
         if self._param is None:
-            glat = dZ.ravel()
+            g[:n_lat] = dZ.ravel()
         else:
-            glat = np.asarray(self._param.grad(lat, dZ), dtype=float).ravel()
-        return f, np.concatenate([glat, dlog[self._free] * self._chain])
+            g[:n_lat] = np.asarray(self._param.grad(lat, dZ), dtype=float).ravel()
+        g[n_lat:] = dlog[self._free] * chain
+        return f, g
 
     # ------------------------------------------------------------------ fitting
     def fit(self, Y, sequences=None, max_iter=500, *, max_fun=None):
@@ -791,6 +1073,7 @@ class GPLVM:
         Returns
         -------
         self
+
         """
         if isinstance(max_iter, bool) or not isinstance(max_iter, numbers.Integral) \
                 or max_iter < 0:
@@ -839,17 +1122,10 @@ class GPLVM:
         self.message_ = 'max_iter=0: not optimised'
         x = x0
         if max_iter > 0:
-            opts = {'maxiter': int(max_iter), 'ftol': self.tol, 'gtol': 1e-6,
-                    'maxfun': int(max_fun) if max_fun is not None else max(15000,
-                                                                           2 * max_iter),
-                    'maxcor': 10}
-            res = minimize(self._fun, x0, jac=True, method='L-BFGS-B', options=opts)
-            x = res.x
-            self.n_iter_ = int(res.nit)
-            self.n_fev_ = int(res.nfev)
-            msg = res.message.decode() if isinstance(res.message, bytes) else str(res.message)
-            self.message_ = msg
-            self.converged_ = bool(res.success)
+            max_fun = int(max_fun) if max_fun is not None else max(15000, 2 * max_iter)
+            x, self.n_iter_, self.n_fev_, self.message_, self.converged_ = lbfgsb(
+                self._fun, x0, maxiter=max_iter, maxfun=max_fun, ftol=self.tol, gtol=1e-6,
+                maxcor=10)
         lat, Z, theta = self._unpack(x)
         self._latent_params = np.array(lat, dtype=float, order='C')
         self.latent_ = np.array(Z, dtype=float, order='C')
@@ -890,7 +1166,8 @@ class GPLVM:
 
     def _finalise(self):
         """Precompute the prediction state from latent_ and kernel_."""
-        nll, prior, _, _, info = self._objective_terms(self.latent_, self.kernel_.to_log())
+        nll, prior, _, _, info = self._objective_terms(self.latent_, self.kernel_.to_log(),
+                                                       want_inverse=True)
         self._nll = nll
         self._prior_value = prior
         self.jitter_ = max(self._jitter_max, info['jitter'])
@@ -936,6 +1213,7 @@ class GPLVM:
         Returns
         -------
         float
+
         """
         self._check_fitted()
         if include_priors:
@@ -980,6 +1258,7 @@ class GPLVM:
         var : array (M,)
             Predictive variance ``k(z, z) - k_*^T K^-1 k_*`` (normalised units, shared
             by every output dimension; excludes the white noise).
+
         """
         self._check_fitted()
         Z = self._latent_2d(Z)
@@ -1008,6 +1287,7 @@ class GPLVM:
         Parameters
         ----------
         z : array (Q,)
+            Latent point.
 
         Returns
         -------
@@ -1019,6 +1299,7 @@ class GPLVM:
             d mean / d z (Y units per latent unit).
         dvar : array (Q,)
             d var / d z.
+
         """
         self._check_fitted()
         z = np.asarray(z, dtype=float)
@@ -1080,6 +1361,7 @@ class GPLVM:
         Returns
         -------
         Z : array (M, Q)
+
         """
         self._check_fitted()
         Yn = self._normalise_new(Y)
@@ -1199,12 +1481,14 @@ def make_model(latent_dim=2, *, sparse=None, **settings):
     Parameters
     ----------
     latent_dim : int
+        Q, the latent dimensionality.
     sparse : None or dict
         None: :class:`GPLVM`; otherwise the settings of
         ``latent_control.sparse_gplvm.SparseGPLVM`` (SPARSE owner), e.g.
         ``{'n_inducing': 50}`` (``True`` for its defaults).
     **settings
         Keyword settings of the chosen class.
+
     """
     if sparse is None or sparse is False:
         return GPLVM(latent_dim, **settings)

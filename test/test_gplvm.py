@@ -392,3 +392,34 @@ def test_profile_fit_consistent_and_not_worse():
     assert a.log_likelihood() > start + 10 and b.log_likelihood() > start + 10
     fixed = GPLVM(2, init=Z, fixed=('noise',)).fit(Y, max_iter=5)
     assert fixed.kernel_.noise == pytest.approx(0.01, rel=1e-12)
+
+
+def test_lbfgsb_driver_matches_scipy_minimize():
+    # the direct L-BFGS-B loop makes exactly the iterates of scipy.optimize.minimize
+    from latent_control import gplvm
+    from scipy.optimize import minimize
+    Y, Z = _synthetic(N=20, D=5, seed=4)
+    m = GPLVM(2, init=Z + 0.2).fit(Y, max_iter=0)
+    x0 = _x(m)
+    x, nit, nfev, msg, ok = gplvm.lbfgsb(m._fun, x0, maxiter=40, maxfun=30, ftol=1e-9,
+                                         gtol=1e-6)
+    ref = minimize(m._fun, x0, jac=True, method='L-BFGS-B',
+                   options={'maxiter': 40, 'maxfun': 30, 'ftol': 1e-9, 'gtol': 1e-6})
+    np.testing.assert_array_equal(x, ref.x)
+    assert (nit, nfev, ok) == (ref.nit, ref.nfev, ref.success)
+    assert 'EVALUATIONS' in msg
+
+
+def test_fit_objective_matches_kinv_formula():
+    # the in-place SYRK/SYMM gradient equals the textbook G = (D K^-1 - a a^T) / 2 chain
+    from latent_control.kernels import kernel_grads
+    Y, Z = _synthetic(N=25, D=7, seed=5)
+    p = KernelParams(1.3, 0.7, 0.2, 0.03)
+    Yn = (Y - Y.mean(0)) / Y.std(0)
+    nll, dZ, dlog, info = gp_neg_log_likelihood(Z, p, Yn)
+    Kinv = np.linalg.inv(kernel_matrix(Z, p))
+    a = Kinv @ Yn
+    dZ2, dlog2 = kernel_grads(Z, p, 0.5 * (Yn.shape[1] * Kinv - a @ a.T))
+    np.testing.assert_allclose(info['Kinv'], Kinv, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(dZ, dZ2, rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(dlog, dlog2, rtol=1e-8, atol=1e-10)
