@@ -293,3 +293,24 @@ def test_warm_start_latent_helper():
     assert rows.tolist() == list(range(2, 32)) and index.tolist() == list(range(30))
     np.testing.assert_array_equal(Z0[2:32], model.latent_)
     np.testing.assert_allclose(Z0[:2], model.encode(new[:2]))
+
+
+def test_joint_trajectory_command_format(ros_context, tmp_path):
+    from trajectory_msgs.msg import JointTrajectory
+    ctx = ros_context
+    _write_dataset(tmp_path / 'data.npz', _postures(30))
+    node = _model(ctx, tmp_path, command_format='joint_trajectory', joints=['q4', 'q2'],
+                  trajectory_time=0.25)
+    assert ctx.call_trigger('/model/fit', timeout=60)[0]
+    commands = ctx.collect('joint_command', JointTrajectory)
+    lc = ctx.publisher('latent_command', JointState, 10)
+    ctx.wait_for_subscribers(lc)
+    z = node.served.model.latent_[2]
+    lc.publish(joint_state([], z))  # no names: axis order
+    cmd = commands.wait_for(1, 5)[0]
+    assert list(cmd.joint_names) == ['q4', 'q2'] and len(cmd.points) == 1
+    mean = node.served.model.decode(z)[0][0]
+    np.testing.assert_allclose(cmd.points[0].positions, mean[[3, 1]], atol=1e-9)
+    t = cmd.points[0].time_from_start
+    assert (t.sec, t.nanosec) == (0, 250000000)
+    assert (cmd.header.stamp.sec, cmd.header.stamp.nanosec) == (0, 0)  # start now
