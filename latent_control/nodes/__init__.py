@@ -2,7 +2,7 @@
 ROS 2 node adapters: they translate messages, services and parameters to library calls.
 
 Importing this package defaults the BLAS/OpenMP pools to one thread (before numpy is
-loaded by a node module); each node's ``num_threads`` parameter can raise it again.
+loaded by a node module); each node's ``threads`` parameter can raise it again.
 """
 
 import os
