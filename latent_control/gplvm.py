@@ -38,7 +38,9 @@ Quick use::
 Extension protocols (for the VARIANTS modules)
 ----------------------------------------------
 *Latent prior*: any object with ``value_and_grad(Z) -> (float, (N, Q) array)``
-returning the negative log prior and its gradient w.r.t. Z. Objects are built by
+returning the negative log prior and its gradient w.r.t. Z, and optionally
+``project(Z) -> (N, Q)``, applied to computed initial latent points before
+optimising (not to a user's init array). Objects are built by
 the options ``template_prior`` (``TemplatePrior(sequences, latent_dim, **settings)``
 from :mod:`latent_control.template_prior`) and ``dynamics='gpdm'``
 (``GPDMPrior(sequences, latent_dim, **settings)`` from :mod:`latent_control.gpdm`,
@@ -697,6 +699,17 @@ class GPLVM:
         reached about 19,000 in 500 evaluations from PCA against 8,400 without
         (:func:`gp_profile_neg_log_likelihood`). The noise floor then applies to
         ``noise / phi`` (relative to the initial variance).
+    hyper_scale : float
+        The optimiser sees the transformed hyperparameters divided by this factor
+        (default 1.5), so that L-BFGS-B's steps move them ``hyper_scale`` times
+        further relative to the latent coordinates. It changes the path, not the
+        optimum. Final log-likelihoods after 500 evaluations from PCA, GPy's
+        settings (bench/bench_gplvm.py), factors 1 / 1.5 / 3: bimanual_arms
+        2,530 / 2,722 / 2,747 (GPy 2,540), synthetic N = 100, D = 65 seed 0 19,068 /
+        20,359 / 22,062 (GPy 8,425), seed 1 19,491 / 18,012 / 10,273; N = 60, D = 20
+        2,626 / 2,465 / 2,884; with the default settings bimanual_arms 2,209 / 2,377 /
+        2,389 and lwr_plane 2,592 / 2,740 / 2,770. Larger factors often help but
+        can end in a poorer optimum, so the default is moderate.
 
     Attributes (after ``fit``)
     --------------------------
@@ -723,7 +736,8 @@ class GPLVM:
                  unwrap=False, template_prior=None, back_constraints=None, dynamics=None,
                  dynamics_options=None, latent_priors=(), init_options=None,
                  best_inits=('mds', 'isomap', 'pca'), tol=1e-9, encoder_options=None,
-                 min_noise=1e-6, hyper_transform='softplus', profile_variance=True):
+                 min_noise=1e-6, hyper_transform='softplus', profile_variance=True,
+                 hyper_scale=1.5):
         if isinstance(latent_dim, bool) or not isinstance(latent_dim, numbers.Integral) \
                 or latent_dim < 1:
             raise ValueError(f'latent_dim must be a positive int, got {latent_dim!r}')
@@ -799,6 +813,9 @@ class GPLVM:
                              f'{hyper_transform!r}')
         self.hyper_transform = hyper_transform
         self.profile_variance = bool(profile_variance)
+        self.hyper_scale = float(hyper_scale)
+        if not (np.isfinite(self.hyper_scale) and self.hyper_scale > 0):
+            raise ValueError(f'hyper_scale must be a positive float, got {hyper_scale!r}')
         self.min_noise = float(min_noise)
         if not self.min_noise > 0:
             raise ValueError(f'min_noise must be positive, got {min_noise}')
@@ -820,7 +837,7 @@ class GPLVM:
             'init_options': self.init_options, 'best_inits': list(self.best_inits),
             'tol': self.tol, 'encoder_options': self.encoder_options,
             'min_noise': self.min_noise, 'hyper_transform': self.hyper_transform,
-            'profile_variance': self.profile_variance,
+            'profile_variance': self.profile_variance, 'hyper_scale': self.hyper_scale,
         })
 
     # ------------------------------------------------------------------ data prep
@@ -923,6 +940,40 @@ class GPLVM:
         priors.extend(self.latent_priors)
         return priors
 
+    @staticmethod
+    def _project_initial(Z0, priors):
+        """
+        Apply each latent prior's ``project(Z)`` (if it has one) to initial points.
+
+        A prior such as :class:`latent_control.template_prior.TemplatePrior` maps a
+        layout to its nearest mode (each sequence replaced by the translated
+        template); fits then start where the prior's large gradients do not tear the
+        layout apart (random TmP-GPLVM starts: 5 of 8 good fits without, 8 of 8
+        with, see the template_prior docstring). Computed initialisations (``init``
+        a string) are projected; a user array (warm start) is kept as given.
+
+        Parameters
+        ----------
+        Z0 : array (N, Q)
+            Initial latent points.
+        priors : sequence
+            Latent-prior objects.
+
+        Returns
+        -------
+        Z0 : array (N, Q)
+
+        """
+        for p in priors:
+            project = getattr(p, 'project', None)
+            if callable(project):
+                Z = np.array(project(Z0), dtype=float)
+                if Z.shape != Z0.shape or not np.all(np.isfinite(Z)):
+                    raise RuntimeError(f'{type(p).__name__}.project returned an invalid '
+                                       f'array {Z.shape}')
+                Z0 = Z
+        return Z0
+
     def _build_parametrisation(self, Yn):
         if not self.back_constraints:
             return None
@@ -955,12 +1006,13 @@ class GPLVM:
 
     def _pack(self, lat, theta):
         """Return the optimiser vector for latent parameters and log-hyperparameters."""
-        return np.concatenate([np.ravel(lat), self._hyper_to_opt(theta)])
+        return np.concatenate([np.ravel(lat), self._hyper_to_opt(theta) / self.hyper_scale])
 
     def _unpack(self, x):
         n_lat = self._n_latent_params
         lat = x[:n_lat]
-        theta, self._chain = self._opt_to_hyper(x[n_lat:])
+        theta, chain = self._opt_to_hyper(x[n_lat:] * self.hyper_scale)
+        self._chain = chain * self.hyper_scale
         if self._param is None:
             Z = lat.reshape(-1, self.latent_dim)
         else:
@@ -1031,7 +1083,9 @@ class GPLVM:
             Z = lat.reshape(-1, self.latent_dim)
         else:
             Z = np.asarray(self._param.latent(lat), dtype=float)
-        hyper, chain = self._hyper_from_opt(x[n_lat:])
+        hs = self.hyper_scale
+        hyper, chain = self._hyper_from_opt(x[n_lat:] * hs)
+        chain *= hs
         self._chain = chain
         try:
             if min(hyper) <= 0.0:
@@ -1090,8 +1144,10 @@ class GPLVM:
         init = self.init
         self.init_used_ = init if isinstance(init, str) else 'array'
         Z0 = self._initial_latent(init, Yn, sequences)
-        Z0, self.n_duplicates_ = self._jitter_duplicates(Yn, Z0)
         self._priors = self._build_priors(Yn, sequences)
+        if isinstance(init, str):
+            Z0 = self._project_initial(Z0, self._priors)
+        Z0, self.n_duplicates_ = self._jitter_duplicates(Yn, Z0)
         self._param = self._build_parametrisation(Yn)
         if self._param is None:
             lat0 = Z0.ravel()

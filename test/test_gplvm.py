@@ -423,3 +423,69 @@ def test_fit_objective_matches_kinv_formula():
     np.testing.assert_allclose(info['Kinv'], Kinv, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(dZ, dZ2, rtol=1e-8, atol=1e-10)
     np.testing.assert_allclose(dlog, dlog2, rtol=1e-8, atol=1e-10)
+
+
+class _ProjectingPrior:
+    """Latent prior with a mode map: every point moved to its sequence's mean."""
+
+    def __init__(self, sequences):
+        self.sequences = np.asarray(sequences)
+        self.calls = 0
+
+    def value_and_grad(self, Z):
+        return 0.0, np.zeros_like(Z)
+
+    def project(self, Z):
+        self.calls += 1
+        out = np.array(Z, dtype=float)
+        for s in np.unique(self.sequences):
+            out[self.sequences == s] = Z[self.sequences == s].mean(axis=0) + 0.01 * np.arange(
+                np.sum(self.sequences == s))[:, None]
+        return out
+
+
+def test_prior_project_applied_to_computed_init_not_to_user_array():
+    Y, _ = _synthetic(N=12, D=4, seed=6)
+    seq = np.repeat([0, 1, 2], 4)
+    prior = _ProjectingPrior(seq)
+    raw = GPLVM(2, init='random', seed=1, latent_prior=False).fit(Y, max_iter=0)
+    m = GPLVM(2, init='random', seed=1, latent_prior=False, latent_priors=[prior]).fit(
+        Y, seq, max_iter=0)
+    assert prior.calls == 1
+    np.testing.assert_allclose(m.latent_, prior.project(raw.latent_), atol=1e-12)
+    warm = GPLVM(2, init=raw.latent_, latent_prior=False, latent_priors=[prior]).fit(
+        Y, seq, max_iter=0)
+    assert prior.calls == 2          # the warm start is kept as given
+    np.testing.assert_array_equal(warm.latent_, raw.latent_)
+
+
+def test_template_prior_projection_gives_translated_copies_at_start():
+    from latent_control.template_prior import TemplatePrior
+    t = np.linspace(0.0, 1.0, 8)
+    Y = np.concatenate([np.column_stack([np.sin(3 * t + s), np.cos(2 * t - s), t * s,
+                                         t ** 2 + s]) for s in (0.0, 0.5, 1.0)])
+    seq = np.repeat([0, 1, 2], 8)
+    m = GPLVM(2, init='random', seed=2, template_prior={'sigma2': 1e-3}).fit(Y, seq,
+                                                                             max_iter=0)
+    prior = TemplatePrior(seq, 2, sigma2=1e-3)
+    assert np.max(prior.deviation(m.latent_)) < 1e-9     # exact translated copies
+    fitted = GPLVM(2, init='random', seed=2, template_prior={'sigma2': 1e-3}).fit(
+        Y, seq, max_iter=30)
+    assert fitted.log_likelihood() > m.log_likelihood()
+
+
+def test_hyper_scale_is_a_reparametrisation():
+    # the objective is the same function of (Z, hyperparameters) for any hyper_scale
+    Y, Z = _synthetic(N=15, D=5, seed=7)
+    a = GPLVM(2, init=Z, hyper_scale=1.0).fit(Y, max_iter=0)
+    b = GPLVM(2, init=Z, hyper_scale=4.0).fit(Y, max_iter=0)
+    xa, xb = _x(a), _x(b)
+    n = Z.size
+    np.testing.assert_allclose(xb[n:] * 4.0, xa[n:], rtol=1e-12)
+    fa, ga = a._fun(xa)
+    fb, gb = b._fun(xb)
+    assert fb == pytest.approx(fa, rel=1e-12)
+    np.testing.assert_allclose(gb[n:], 4.0 * ga[n:], rtol=1e-10)
+    _check_objective_grad(b)
+    with pytest.raises(ValueError, match='hyper_scale'):
+        GPLVM(2, hyper_scale=0.0)
