@@ -11,8 +11,8 @@ latent points Z (N, Q) with the SE + bias + white kernel of
 
 computed with one Cholesky factorisation (LAPACK potrf, a blocked triangular
 inverse and lauum for K^-1, then one SYMM / SYRK / SYMM chain for the gradient, see
-:func:`_nll_core`) in O(N^3 + N^2 min(N, D)) per evaluation (for D > N a factor of ``Y Y^T`` with N columns
-is precomputed once, see :func:`effective_outputs`). The
+:func:`_nll_core`) in O(N^3 + N^2 min(N, D)) per evaluation (for D > N a factor of
+``Y Y^T`` with N columns is precomputed once, see :func:`effective_outputs`). The
 objective adds the negative log of the enabled priors:
 
 - latent prior ``z_i ~ N(0, I)`` (``latent_prior=True``, default; a float sets its
