@@ -78,6 +78,7 @@ class GPEncoder:
         Maximise the marginal likelihood over the log-hyperparameters (default True).
     max_iter : int
         L-BFGS-B iterations for the hyperparameters.
+
     """
 
     def __init__(self, X, Z, *, kernel=None, fit_hyperparameters=True, max_iter=200,
@@ -144,10 +145,12 @@ class GPEncoder:
         Parameters
         ----------
         Yn : array (D,) or (M, D)
+            Postures in normalised data units (rows).
 
         Returns
         -------
         Z : array (M, Q)
+
         """
         Yn = _as_batch(Yn, self.X.shape[1])
         d2 = Yn @ self._Xt
@@ -214,6 +217,7 @@ class MLEncoder:
     start_encoder : object, optional
         An encoder (e.g. the model's ``GPEncoder``) whose estimate joins the retry
         starts; the GPLVM passes its ``gp`` encoder.
+
     """
 
     def __init__(self, Z, Yn, alpha, Kinv, kernel, *, max_iter=60, tol=1e-10, n_starts=1,
@@ -252,10 +256,8 @@ class MLEncoder:
         self.last_residual_ = None
         self.last_objective_ = None
 
-    def _mean_jac(self, Zc):
-        """Normalised predictive mean (M, D) and its Jacobian (M, D, Q) at Zc (M, Q)."""
-        M, Q = Zc.shape
-        D = self.Yn.shape[1]
+    def _kse_unit(self, Zc):
+        """Unit-variance SE kernel (M, N) between Zc (M, Q) and the training points."""
         d2 = Zc @ self._Zt
         d2 *= -2.0
         d2 += self._Zsq
@@ -263,7 +265,13 @@ class MLEncoder:
         np.maximum(d2, 0.0, out=d2)
         d2 *= -0.5 * self._il2
         np.exp(d2, out=d2)
-        P = d2 @ self._W
+        return d2
+
+    def _mean_jac(self, Zc):
+        """Normalised predictive mean (M, D) and its Jacobian (M, D, Q) at Zc (M, Q)."""
+        M, Q = Zc.shape
+        D = self.Yn.shape[1]
+        P = self._kse_unit(Zc) @ self._W
         ka = P[:, :D]
         mu = ka + self._mu_bias
         J = P[:, D:].reshape(M, D, Q)
@@ -272,15 +280,8 @@ class MLEncoder:
         return mu, J
 
     def _mean(self, Zc):
-        D = self.Yn.shape[1]
-        d2 = Zc @ self._Zt
-        d2 *= -2.0
-        d2 += self._Zsq
-        d2 += np.einsum('ij,ij->i', Zc, Zc)[:, None]
-        np.maximum(d2, 0.0, out=d2)
-        d2 *= -0.5 * self._il2
-        np.exp(d2, out=d2)
-        return d2 @ self._W[:, :D] + self._mu_bias
+        """Normalised predictive mean (M, D) at Zc (M, Q)."""
+        return self._kse_unit(Zc) @ self._W[:, :self.Yn.shape[1]] + self._mu_bias
 
     def _solve(self, Yn, Zc):
         """Run batched LM from Zc (M, Q); return the final points and residuals."""
@@ -340,12 +341,14 @@ class MLEncoder:
         Parameters
         ----------
         Yn : array (D,) or (M, D)
+            Postures in normalised data units (rows).
         z0 : array (M, Q), optional
             Starting points (default: latent points of the nearest training postures).
 
         Returns
         -------
         Z : array (M, Q)
+
         """
         Yn = _as_batch(Yn, self.Yn.shape[1])
         M = len(Yn)
@@ -412,6 +415,7 @@ class LLEncoder:
         Number of neighbours (default 8, thesis footnote 3 of ch. 5).
     reg : float
         Regulariser of the local Gram matrix, relative to its trace (default 1e-3).
+
     """
 
     def __init__(self, X, Z, *, k=8, reg=1e-3):
@@ -451,6 +455,7 @@ class BackConstraintEncoder:
         The latent-parametrisation object of a BC-GPLVM.
     theta : array
         Its fitted parameters.
+
     """
 
     def __init__(self, param, theta):
@@ -483,7 +488,9 @@ def make_bootstrap_encoder(model, ml, *, rng=None, n_random=300, n_noisy=0,
     model : GPLVM
         Fitted model.
     ml : MLEncoder
+        The model's ``ml`` encoder (labels the added postures).
     rng : numpy.random.Generator, optional
+        Random generator for the added points (default seed 0).
     n_random : int
         Random latent points near the data (training latent points plus Gaussian
         noise of ``spread`` times the latent std), decoded and encoded with ``ml``;
@@ -503,10 +510,17 @@ def make_bootstrap_encoder(model, ml, *, rng=None, n_random=300, n_noisy=0,
         a degenerate all-noise optimum).
     max_iter : int
         Hyperparameter iterations when ``refit``.
+    noise : float
+        Std of the noise added to the ``n_noisy`` postures (normalised units).
+    spread : float
+        Std of the latent noise of the ``n_random`` points (times the latent std).
+    accept : float
+        Largest ``ml`` latent error for a random point to join the training set.
 
     Returns
     -------
     GPEncoder
+
     """
     rng = rng if rng is not None else np.random.default_rng(0)
     Z = model.latent_
@@ -541,11 +555,13 @@ def make_encoder(method, model, rng=None, **options):
     method : str
         ``'gp'``, ``'ml'``, ``'ll'`` or ``'gp+ml'``.
     model : GPLVM
+        Fitted model (GPLVM or a subclass).
     rng : numpy.random.Generator, optional
         Used by ``'gp+ml'``.
     **options
         Keyword options of the encoder class (``make_bootstrap_encoder`` for
         ``'gp+ml'``; its ``ml`` options go in ``ml_options``).
+
     """
     if method == 'gp':
         return GPEncoder(model._Yn, model.latent_, **options)

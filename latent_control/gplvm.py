@@ -544,29 +544,11 @@ def gp_profile_neg_log_likelihood(Z, params, Y, *, D=None, jitter=0.0):
     its gradient is that of eq. 3.8 at ``phi*`` with ``G = (D Kt^-1 - Kt^-1 Y Y^T
     Kt^-1 / phi*) / 2``.
 
-    Parameters
-    ----------
-    Z : array (N, Q)
-        Inputs.
-    params : KernelParams
-        ``variance`` is ignored (taken as 1); ``bias`` and ``noise`` are the ratios
-        beta and rho.
-    Y : array (N, D) or a factor of ``Y Y^T`` (see :func:`effective_outputs`)
-        Outputs (or a factor with the same ``Y Y^T``).
-    D : int, optional
-        Number of outputs (default ``Y.shape[1]``).
-    jitter : float
-        Extra diagonal (see :func:`cholesky_inverse`).
-
-    Returns
-    -------
-    nll : float
-    dZ : array (N, Q)
-    dlog : array (4,)
-        Gradient w.r.t. log(-, lengthscale, beta, rho); entry 0 is 0.
-    info : dict
-        ``Kinv`` (of Kt), ``alpha`` (Kt^-1 Y), ``jitter``, ``scale`` (phi*).
-
+    Arguments and results are those of :func:`gp_neg_log_likelihood` except that
+    ``params.variance`` is ignored (taken as 1) and ``params.bias`` and
+    ``params.noise`` are the ratios beta and rho; ``dlog`` is the gradient w.r.t.
+    log(-, lengthscale, beta, rho) with entry 0 equal to 0; ``info`` holds ``Kinv``
+    (of Kt), ``alpha`` (Kt^-1 Y), ``jitter`` and ``scale`` (phi*).
     """
     D = Y.shape[1] if D is None else int(D)
     return _nll_core(np.asarray(Z, dtype=float), 1.0, params.lengthscale, params.bias,

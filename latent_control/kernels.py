@@ -54,6 +54,7 @@ def sq_dist(A, B=None):
     Parameters
     ----------
     A : array (N, Q)
+        First set of points (rows).
     B : array (M, Q), optional
         Defaults to A (then the diagonal is exactly 0 and the result symmetric).
 
@@ -61,6 +62,7 @@ def sq_dist(A, B=None):
     -------
     D2 : array (N, M)
         ``|a_i - b_j|^2``, clipped at 0 against round-off.
+
     """
     A = _as_2d(A, 'A')
     same = B is None
@@ -83,7 +85,9 @@ def se(A, B, variance, lengthscale):
     Parameters
     ----------
     A : array (N, Q)
+        First set of points (rows).
     B : array (M, Q) or None (then B = A and the diagonal is exactly ``variance``)
+        Second set of points (rows).
     variance : float
         Signal variance phi (> 0).
     lengthscale : float
@@ -92,6 +96,7 @@ def se(A, B, variance, lengthscale):
     Returns
     -------
     K : array (N, M)
+
     """
     A = _as_2d(A, 'A')
     same = B is None
@@ -137,6 +142,7 @@ class KernelParams:
         Constant (bias) kernel variance b (default 0.135, thesis L316).
     noise : float
         White-noise variance s^2 (default 0.01).
+
     """
 
     variance: float = 1.0
@@ -193,7 +199,9 @@ def kernel_matrix(Z, params, jitter=0.0, return_se=False):
     Parameters
     ----------
     Z : array (N, Q)
+        Latent points (rows).
     params : KernelParams
+        Kernel hyperparameters.
     jitter : float
         Extra diagonal added for numerical stability.
     return_se : bool
@@ -203,6 +211,7 @@ def kernel_matrix(Z, params, jitter=0.0, return_se=False):
     -------
     K : array (N, N)
     Kse : array (N, N), only if ``return_se``
+
     """
     Kse = se(Z, None, params.variance, params.lengthscale)
     K = Kse + params.bias
@@ -219,12 +228,16 @@ def cross_kernel(A, B, params):
     Parameters
     ----------
     A : array (N, Q)
+        First set of points (rows).
     B : array (M, Q)
+        Second set of points (rows).
     params : KernelParams
+        Kernel hyperparameters.
 
     Returns
     -------
     K : array (N, M)
+
     """
     K = se(A, B, params.variance, params.lengthscale)
     K += params.bias
@@ -238,7 +251,9 @@ def kernel_grads(Z, params, G, Kse=None):
     Parameters
     ----------
     Z : array (N, Q)
+        Latent points (rows).
     params : KernelParams
+        Kernel hyperparameters.
     G : array (N, N)
         Symmetric ``df/dK`` of some scalar f (treating K's entries as independent).
     Kse : array (N, N), optional
@@ -250,6 +265,7 @@ def kernel_grads(Z, params, G, Kse=None):
         df/dZ.
     dlog : array (4,)
         df/d log(variance, lengthscale, bias, noise).
+
     """
     Z = _as_2d(Z, 'Z')
     if Kse is None:
@@ -278,8 +294,11 @@ def cross_kernel_grads(A, B, params, G, Kse=None):
     Parameters
     ----------
     A : array (N, Q)
+        First set of points (rows).
     B : array (M, Q)
+        Second set of points (rows).
     params : KernelParams
+        Kernel hyperparameters.
     G : array (N, M)
         ``df/dK``.
     Kse : array (N, M), optional
@@ -291,6 +310,7 @@ def cross_kernel_grads(A, B, params, G, Kse=None):
     dB : array (M, Q)
     dlog : array (4,)
         Gradient w.r.t. log(variance, lengthscale, bias, noise); the noise entry is 0.
+
     """
     A = _as_2d(A, 'A')
     B = _as_2d(B, 'B')
@@ -321,8 +341,11 @@ def se_grad_input(z, B, params, kse=None):
     Parameters
     ----------
     z : array (Q,)
+        One latent point.
     B : array (M, Q)
+        Second set of points (rows).
     params : KernelParams
+        Kernel hyperparameters.
     kse : array (M,), optional
         ``se(z[None], B, ...)[0]`` if already computed.
 
@@ -330,6 +353,7 @@ def se_grad_input(z, B, params, kse=None):
     -------
     dk : array (M, Q)
         ``dk_j/dz = -k_se(z, b_j) (z - b_j) / l^2`` (the bias part is constant).
+
     """
     z = np.asarray(z, dtype=float).ravel()
     if kse is None:

@@ -83,6 +83,7 @@ def save_arrays(path, kind, header, arrays):
         JSON-serialisable metadata (settings, hyperparameters, ...).
     arrays : dict of str -> array
         Named numeric arrays.
+
     """
     if not isinstance(kind, str) or not kind:
         raise ValueError(f'kind must be a non-empty string, got {kind!r}')
@@ -176,6 +177,7 @@ def load_arrays(path, kind=None):
     Parameters
     ----------
     path : str or os.PathLike
+        File to read.
     kind : str, optional
         Expected kind; a different kind raises ``ModelFileError``.
 
@@ -189,6 +191,7 @@ def load_arrays(path, kind=None):
     ------
     ModelFileError
         Missing, corrupted, truncated, foreign, newer-version or wrong-kind file.
+
     """
     meta, arrays = _read(path, kind, True)
     return meta['header'], arrays

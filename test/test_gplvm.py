@@ -6,6 +6,7 @@ from latent_control.kernels import kernel_matrix, KernelParams
 from latent_control.model_file import ModelFileError
 import numpy as np
 import pytest
+from test_kernels import _num_grad   # central differences (shared helper)
 
 
 def _synthetic(N=30, D=6, Q=2, ell=1.0, seed=0):
@@ -14,17 +15,6 @@ def _synthetic(N=30, D=6, Q=2, ell=1.0, seed=0):
     K = kernel_matrix(Z, KernelParams(1.0, ell, 1e-6, 1e-4))
     Y = np.linalg.cholesky(K) @ rng.standard_normal((N, D))
     return Y * np.linspace(0.5, 2.0, D) + np.arange(D), Z
-
-
-def _num_grad(f, x, h=1e-6):
-    g = np.zeros_like(x)
-    for i in range(x.size):
-        xp = x.copy()
-        xm = x.copy()
-        xp[i] += h
-        xm[i] -= h
-        g[i] = (f(xp) - f(xm)) / (2 * h)
-    return g
 
 
 def _x(model):
