@@ -294,11 +294,11 @@ def cross_kernel_grads(A, B, params, G, Kse=None):
     Parameters
     ----------
     A : array (N, Q)
-        First set of points (rows).
+        The points of K's rows.
     B : array (M, Q)
-        Second set of points (rows).
+        The points of K's columns.
     params : KernelParams
-        Kernel hyperparameters.
+        Hyperparameters of K.
     G : array (N, M)
         ``df/dK``.
     Kse : array (N, M), optional
