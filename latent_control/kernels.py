@@ -251,9 +251,9 @@ def kernel_grads(Z, params, G, Kse=None):
     Parameters
     ----------
     Z : array (N, Q)
-        Latent points (rows).
+        The inputs K was built from.
     params : KernelParams
-        Kernel hyperparameters.
+        Its hyperparameters.
     G : array (N, N)
         Symmetric ``df/dK`` of some scalar f (treating K's entries as independent).
     Kse : array (N, N), optional
