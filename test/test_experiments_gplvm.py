@@ -44,8 +44,9 @@ def test_table31_quick_better_optima(table31_quick):
     assert summary['mds']['max_procrustes_before'] < summary['pca']['max_procrustes_before']
     assert summary['isomap']['max_procrustes_before'] < \
         summary['pca']['max_procrustes_before']
-    # and after a short fit MDS keeps a higher likelihood than PCA
-    assert summary['mds']['loglik_mean'] > summary['pca']['loglik_mean']
+    # and a much higher likelihood at the start (thesis Fig. 3.12)
+    assert summary['mds']['loglik_before_mean'] > summary['pca']['loglik_before_mean'] + 1000
+    assert summary['isomap']['loglik_before_mean'] > summary['pca']['loglik_before_mean']
     assert summary['true']['min_ratio_to_true'] == 1.0
     # 'best' keeps the highest likelihood of the non-true starts
     assert summary['best']['loglik_mean'] >= \

@@ -241,6 +241,7 @@ def better_optima(*, seeds=(0, 1, 2), max_iter=2000, n_points=100, n_dims=65,
             ratios = [r['ratio_to_true'] for r in mine if r['ratio_to_true'] is not None]
             summary[protocol][name] = {
                 'loglik_mean': float(np.mean([r['loglik'] for r in mine])),
+                'loglik_before_mean': float(np.mean([r['loglik_before'] for r in mine])),
                 'min_ratio_to_true': float(min(ratios)) if ratios else None,
                 'max_procrustes': float(max(r['procrustes'] for r in mine)),
                 'median_procrustes': float(np.median([r['procrustes'] for r in mine])),
