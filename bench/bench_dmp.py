@@ -24,7 +24,7 @@ import timeit
 for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
     os.environ.setdefault(_var, '1')
 
-from latent_control.dmp import _FIT_MAPS, DMP  # noqa: E402
+from latent_control.dmp import _FIT_MAPS, _SEEN_GRIDS, DMP  # noqa: E402
 import numpy as np  # noqa: E402
 
 
@@ -54,6 +54,7 @@ def bench_ours(t, Y):
     """Measure latent_control.dmp.DMP."""
     def cold_fit():
         _FIT_MAPS.clear()
+        _SEEN_GRIDS.clear()
         return DMP(n_basis=40).fit(t, Y)
 
     res = {'fit_cold_ms': 1e3 * best_seconds(cold_fit, 20)}
@@ -136,7 +137,7 @@ def main(argv=None):
     if theirs is not None:
         print(f'movement_primitives RMSE with rk4: {theirs["rmse_rk4"]:.4g}, '
               f'euler: {theirs["rmse_euler"]:.4g}')
-    targets = {'fit_ms': 1.0, 'rollout_1000_ms': 5.0, 'step_us': 10.0, 'rmse': 0.002}
+    targets = {'fit_ms': 1.0, 'fit_cold_ms': 1.0, 'rollout_1000_ms': 5.0, 'step_us': 10.0, 'rmse': 0.002}
     result['targets_met'] = {k: ours[k] < v for k, v in targets.items()}
     met = ', '.join(f'{k} < {targets[k]}: {v}' for k, v in result['targets_met'].items())
     print('targets met: ' + met)

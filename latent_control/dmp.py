@@ -53,6 +53,7 @@ from scipy.signal import fftconvolve
 __all__ = ['DMP', 'transition', 'transition_arrays', 'basis_centres_widths']
 
 _FIT_MAPS = {}  # (sample-time grid, settings) -> weights map, shared by all instances
+_SEEN_GRIDS = set()  # grids fitted once (the map is built on the second fit)
 
 
 def basis_centres_widths(n_basis, a_xi, overlap=0.5):
@@ -321,7 +322,7 @@ class DMP:
                 rot = _equalising_rotation(d)
         Yw = Y @ rot.T
         v0w = (Yw[1] - Yw[0]) / s[1]
-        self.weights_ = self._fit_map(s) @ Yw
+        self.weights_ = self._weights(s, Yw)
         gw = Yw[-1]
         self.rotation_ = rot
         self.y0_, self.goal_ = y0, goal
@@ -340,35 +341,56 @@ class DMP:
         self._running = False
         return self
 
-    def _fit_map(self, s):
+    def _weights(self, s, Yw):
         """
-        Return the linear map L (n_basis, T) from demonstration samples to weights.
+        Regress the forcing weights (n_basis, Q) on the samples Yw (T, Q) at clock s.
 
         The spline, its derivatives, the target forcing and the ridge regression are
-        all linear in the samples (the start velocity too), so ``weights = L @ Y``;
-        L depends only on the normalised sample times ``s`` and the settings; the last
-        32 maps are cached for all instances.
+        all linear in the samples (the start velocity too), so ``weights = L @ Yw``
+        with L (n_basis, T) depending only on ``s`` and the settings. The first fit on
+        a grid regresses Yw directly; from the second fit on the same grid L is built
+        once and cached (the last 32 grids, shared by all instances).
         """
         key = (s.tobytes(), self.n_basis, self.a_v, self.b_v, self.a_xi, self.overlap,
                self.reg, self.fit_points_per_basis)
-        if key in _FIT_MAPS:
-            return _FIT_MAPS[key]
-        n = s.size
-        eye = np.eye(n)
-        end = 'not-a-knot' if n >= 4 else (2, np.zeros(n))
-        spline = CubicSpline(s, eye, axis=0, bc_type=((1, (eye[1] - eye[0]) / s[1]), end))
-        n_fit = max(n, self.fit_points_per_basis * self.n_basis)
-        s_fit = np.linspace(0.0, 1.0, n_fit)
-        y_fit, v, acc = spline(s_fit), spline(s_fit, 1), spline(s_fit, 2)
-        target = acc - self.a_v * (self.b_v * (eye[-1] - y_fit) - v)
-        B = self.forcing_basis(s_fit)
-        gram = B.T @ B
-        gram[np.diag_indices_from(gram)] += self.reg * np.trace(gram) / self.n_basis
-        fit_map = cho_solve(cho_factor(gram), B.T @ target)
+        fit_map = _FIT_MAPS.get(key)
+        if fit_map is not None:
+            return fit_map @ Yw
+        if key not in _SEEN_GRIDS:
+            if len(_SEEN_GRIDS) >= 64:
+                _SEEN_GRIDS.clear()
+            _SEEN_GRIDS.add(key)
+            return self._regress(s, Yw)
+        fit_map = self._regress(s, np.eye(s.size))
         if len(_FIT_MAPS) >= 32:
             _FIT_MAPS.pop(next(iter(_FIT_MAPS)))
         _FIT_MAPS[key] = fit_map
-        return fit_map
+        return fit_map @ Yw
+
+    def _regress(self, s, values):
+        """Spline-sample ``values`` (T, M) on the fit grid and regress the forcing."""
+        n = s.size
+        end = 'not-a-knot' if n >= 4 else (2, np.zeros(values.shape[1]))
+        v0 = (values[1] - values[0]) / s[1]
+        spline = CubicSpline(s, values, axis=0, bc_type=((1, v0), end))
+        n_fit = max(n, self.fit_points_per_basis * self.n_basis)
+        B, factor = self._basis_factor(n_fit)
+        s_fit = np.linspace(0.0, 1.0, n_fit)
+        y_fit, v, acc = spline(s_fit), spline(s_fit, 1), spline(s_fit, 2)
+        target = acc - self.a_v * (self.b_v * (values[-1] - y_fit) - v)
+        return cho_solve(factor, B.T @ target)
+
+    def _basis_factor(self, n_fit):
+        """Basis on the fit grid and the Cholesky factor of its ridge Gram matrix."""
+        cached = self.__dict__.get('_basis_cache')
+        if cached is not None and cached[0] == n_fit:
+            return cached[1], cached[2]
+        B = self.forcing_basis(np.linspace(0.0, 1.0, n_fit))
+        gram = B.T @ B
+        gram[np.diag_indices_from(gram)] += self.reg * np.trace(gram) / self.n_basis
+        factor = cho_factor(gram)
+        self._basis_cache = (n_fit, B, factor)
+        return B, factor
 
     # ---------------------------------------------------------------- helpers
     def _check_fitted(self):

@@ -82,6 +82,18 @@ def test_coarse_output_steps_are_substepped():
     np.testing.assert_allclose(np.array(stepped), coarse[1:], atol=1e-9)
 
 
+def test_cached_fit_map_equals_direct_regression():
+    # the first fit on a time grid regresses directly, later ones use the cached
+    # linear map samples -> weights: same weights
+    t = np.linspace(0.0, 1.3, 37)
+    Y = np.c_[np.sin(2 * t), np.cos(t), t ** 3]
+    first = DMP().fit(t, Y).weights_
+    second = DMP().fit(t, Y).weights_
+    third = DMP().fit(t, 2 * Y).weights_
+    np.testing.assert_allclose(second, first, rtol=1e-9, atol=1e-9 * np.abs(first).max())
+    np.testing.assert_allclose(third, 2 * first, rtol=1e-9, atol=1e-9 * np.abs(first).max())
+
+
 def test_reaches_goal_also_when_modulated():
     t, Y = _demo()
     dmp = DMP().fit(t, Y)
