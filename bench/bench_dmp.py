@@ -137,7 +137,8 @@ def main(argv=None):
     if theirs is not None:
         print(f'movement_primitives RMSE with rk4: {theirs["rmse_rk4"]:.4g}, '
               f'euler: {theirs["rmse_euler"]:.4g}')
-    targets = {'fit_ms': 1.0, 'fit_cold_ms': 1.0, 'rollout_1000_ms': 5.0, 'step_us': 10.0, 'rmse': 0.002}
+    targets = {'fit_ms': 1.0, 'fit_cold_ms': 1.0, 'rollout_1000_ms': 5.0, 'step_us': 10.0,
+               'rmse': 0.002}
     result['targets_met'] = {k: ours[k] < v for k, v in targets.items()}
     met = ', '.join(f'{k} < {targets[k]}: {v}' for k, v in result['targets_met'].items())
     print('targets met: ' + met)
