@@ -11,9 +11,10 @@ Real processes from the console scripts, in one leased ROS domain:
   stamp of the latest ``latent_state``.
 
 The stamp of a ``joint_states`` message travels through every hop, so a probe node
-subscribed to ``joint_command`` measures the stamp-to-command latency (receipt time
-minus stamp, same clock) and the achieved command rate; it also counts
-``joint_states`` (the driver's achieved rate). Measured over ``--seconds`` (60)
+subscribed to ``joint_command`` only measures the stamp-to-command latency (receipt
+time minus stamp, same clock) and the achieved command rate; a second process counts
+``joint_states`` (the driver's achieved rate) and ``latent_command``, so that neither
+probe's own executor limits what it measures. Measured over ``--seconds`` (60)
 after a 2 s warm-up: rates, latency p50 / p99 / max, CPU share of each process.
 The model is a GPLVM (``--model full``: 120 ``lwr_alpha`` postures in 6 sequences)
 or the sparse model (``--model sparse``: 1,008 postures, 100 inducing points).
@@ -168,6 +169,36 @@ class Probe:
         self.context.try_shutdown()
 
 
+def count_topics(domain_id, seconds, delay):
+    """
+    Count joint_states and latent_command messages in this (child) process.
+
+    Runs as ``bench_loop.py --count DOMAIN SECONDS DELAY`` so that the latency probe in
+    the parent handles joint_command alone; prints the rates as JSON.
+    """
+    from latent_control.nodes.messages import COMMAND_QOS, JOINT_STATES_QOS
+    from sensor_msgs.msg import JointState
+    probe = Probe(domain_id)
+    counts = {'joint_states': 0, 'latent_command': 0}
+
+    def counter(topic):
+        def on_msg(_msg):
+            counts[topic] += 1
+        return on_msg
+    probe.node.create_subscription(JointState, 'joint_states', counter('joint_states'),
+                                   JOINT_STATES_QOS)
+    probe.node.create_subscription(JointState, 'latent_command', counter('latent_command'),
+                                   COMMAND_QOS)
+    time.sleep(delay)
+    start = dict(counts)
+    t0 = time.monotonic()
+    time.sleep(seconds)
+    elapsed = time.monotonic() - t0
+    rates = {f'{k}_rate_hz': round((counts[k] - start[k]) / elapsed, 1) for k in counts}
+    probe.shutdown()
+    print(json.dumps(rates))
+
+
 def wait_for(predicate, timeout, what):
     """Poll ``predicate`` until true or raise after ``timeout`` s."""
     deadline = time.monotonic() + timeout
@@ -179,7 +210,7 @@ def wait_for(predicate, timeout, what):
 
 def run_loop(work, rate, seconds, kind, profile_dir=None):
     """Run the loop once and return its figures."""
-    from latent_control.nodes.messages import COMMAND_QOS, JOINT_STATES_QOS
+    from latent_control.nodes.messages import COMMAND_QOS
     from sensor_msgs.msg import JointState
     model_path = work / f'loop_{kind}.npz'
     demos = fit_model(model_path, kind)
@@ -200,7 +231,7 @@ def run_loop(work, rate, seconds, kind, profile_dir=None):
                     profile=True)
         probe = Probe(graph.lease.domain_id)
         lock = threading.Lock()
-        lat, cmd_t, js_t, lc_t = [], [], [], []
+        lat, cmd_t = [], []
 
         def on_command(msg):
             now = probe.node.get_clock().now().nanoseconds
@@ -209,22 +240,12 @@ def run_loop(work, rate, seconds, kind, profile_dir=None):
                 lat.append((now - stamp) * 1e-9)
                 cmd_t.append(time.monotonic())
 
-        def on_states(msg):
-            with lock:
-                js_t.append(time.monotonic())
-
-        def on_latent_command(msg):
-            with lock:
-                lc_t.append(time.monotonic())
-
         probe.node.create_subscription(JointState, 'joint_command', on_command, COMMAND_QOS)
-        probe.node.create_subscription(JointState, 'joint_states', on_states, JOINT_STATES_QOS)
-        probe.node.create_subscription(JointState, 'latent_command', on_latent_command,
-                                       COMMAND_QOS)
         latent_seen = []
-        probe.node.create_subscription(JointState, 'latent_state',
-                                       lambda m: latent_seen.append(1), 10)
+        sub = probe.node.create_subscription(JointState, 'latent_state',
+                                             lambda m: latent_seen.append(1), 10)
         wait_for(lambda: len(latent_seen) > 10, 60, 'latent_state from the model')
+        probe.node.destroy_subscription(sub)
         ok, message, deadline = False, '', time.monotonic() + 30
         while not ok and time.monotonic() < deadline:
             ok, message = probe.trigger('/policy/start')
@@ -232,9 +253,12 @@ def run_loop(work, rate, seconds, kind, profile_dir=None):
                 time.sleep(0.2)
         if not ok:
             raise RuntimeError(f'policy/start failed: {message}')
+        counter = subprocess.Popen(
+            [sys.executable, os.path.abspath(__file__), '--count', str(graph.lease.domain_id),
+             str(seconds), '2.0'], stdout=subprocess.PIPE, text=True, env=graph.env)
         time.sleep(2.0)
         with lock:
-            for buf in (lat, cmd_t, js_t, lc_t):
+            for buf in (lat, cmd_t):
                 buf.clear()
         cpu0 = {name: cpu_seconds(p.pid) for name, p in graph.procs.items()}
         t0 = time.monotonic()
@@ -243,13 +267,18 @@ def run_loop(work, rate, seconds, kind, profile_dir=None):
         cpu = {name: round((cpu_seconds(p.pid) - cpu0[name]) / elapsed, 3)
                for name, p in graph.procs.items()}
         with lock:
-            lat_copy, n_cmd, n_js, n_lc = list(lat), len(cmd_t), len(js_t), len(lc_t)
+            lat_copy, n_cmd = list(lat), len(cmd_t)
             gaps = np.diff(np.asarray(cmd_t)) if len(cmd_t) > 1 else np.zeros(1)
+        try:
+            counted = json.loads(counter.communicate(timeout=30)[0].strip().splitlines()[-1])
+        except (subprocess.TimeoutExpired, IndexError, ValueError):
+            counter.kill()
+            counted = {'joint_states_rate_hz': None, 'latent_command_rate_hz': None}
         probe.trigger('/policy/stop')
         lat_ms = np.asarray(lat_copy) * 1e3 if lat_copy else np.zeros(1)
         return {'model': kind, 'target_rate_hz': rate, 'duration_s': round(elapsed, 1),
-                'joint_states_rate_hz': round(n_js / elapsed, 1),
-                'latent_command_rate_hz': round(n_lc / elapsed, 1),
+                'joint_states_rate_hz': counted['joint_states_rate_hz'],
+                'latent_command_rate_hz': counted['latent_command_rate_hz'],
                 'joint_command_rate_hz': round(n_cmd / elapsed, 1),
                 'stamp_to_command_latency': percentiles(lat_copy),
                 'fraction_latency_over_3ms': round(float(np.mean(lat_ms > 3.0)), 5),
@@ -334,6 +363,10 @@ def top_functions(path, n=15):
 
 def main(argv=None):
     """Run the loop benchmark, print a summary, optionally write JSON."""
+    argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] == '--count':
+        count_topics(int(argv[1]), float(argv[2]), float(argv[3]))
+        return 0
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[1])
     parser.add_argument('--rate', type=float, default=1000.0, help='loop rate, Hz')
     parser.add_argument('--seconds', type=float, default=60.0, help='measured duration, s')
