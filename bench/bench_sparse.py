@@ -34,10 +34,12 @@ Sections:
    the exact model's noise falls to its 1e-6 floor, which the bound's trace term
    does not allow with M < N): per-point log-likelihood (data term; the bound for
    the sparse model), reconstruction RMSE of the training postures (decode at the
-   fitted latent points), and the bound at the full model's latent points.
+   fitted latent points) and to the noise-free postures, the same for the sparse model
+   with three times the iterations (still several times faster than the full fit),
+   and the bound at the full model's latent points and hyperparameters.
 5. ``constraint``: Table 5.3 ``lwr_plane`` fraction of latent samples (uniform over
    the latent box) whose decoded posture keeps the flange within 3 mm of the plane,
-   full vs sparse (M = 50 < N = 100), 5 demonstration samples.
+   full vs sparse (M = 100 = N and M = 50), 5 demonstration samples.
 
 ``--json PATH`` writes every figure; ``--quick`` runs small sizes; ``--sections``
 selects sections. GPy is a benchmark-only dependency (``pip install GPy==1.15.0``);
@@ -232,9 +234,11 @@ def work_accuracy(data, M, max_iter, seed):
     N = len(Y)
     out = {'data': data, 'N': int(N), 'D': int(Y.shape[1]), 'M': M, 'max_iter': max_iter}
     models = {}
-    for name, cls, kw in (('full', GPLVM, {}), ('sparse', SparseGPLVM, {'n_inducing': M})):
+    runs = (('full', GPLVM, {}, max_iter), ('sparse', SparseGPLVM, {'n_inducing': M}, max_iter),
+            ('sparse_3x', SparseGPLVM, {'n_inducing': M}, 3 * max_iter))
+    for name, cls, kw, iters in runs:
         t0 = time.perf_counter()
-        model = cls(2, init='pca', seed=seed, **kw).fit(Y, seq, max_iter=max_iter)
+        model = cls(2, init='pca', seed=seed, **kw).fit(Y, seq, max_iter=iters)
         mean, _ = model.decode(model.latent_)
         models[name] = model
         out[name] = {'seconds': time.perf_counter() - t0,
@@ -248,6 +252,11 @@ def work_accuracy(data, M, max_iter, seed):
     out['rmse_rel_diff'] = (s['reconstruction_rmse'] - f['reconstruction_rmse']) / max(
         f['reconstruction_rmse'], 1e-300)
     out['rmse_clean_rel_diff'] = (s['rmse_to_clean'] - f['rmse_to_clean']) / max(
+        f['rmse_to_clean'], 1e-300)
+    s3 = out['sparse_3x']
+    out['sparse_3x_loglik_rel_diff'] = (s3['loglik_per_point'] - f['loglik_per_point']) / abs(
+        f['loglik_per_point'])
+    out['sparse_3x_rmse_clean_rel_diff'] = (s3['rmse_to_clean'] - f['rmse_to_clean']) / max(
         f['rmse_to_clean'], 1e-300)
     full = models['full']
     Z, p = full.latent_, full.kernel_
@@ -420,6 +429,12 @@ def print_table(res):
                   f'{s["seconds"]:8.1f}')
         print('   rmse: to the fitted postures; "to clean": sparse model to the noise-free '
               "postures, rel = against the full model's")
+        for r in res['accuracy']['rows']:
+            s3 = r['sparse_3x']
+            print(f'   {r["data"]}: sparse with 3x the iterations ({s3["seconds"]:.1f} s): '
+                  f'll/N {s3["loglik_per_point"]:.4f} ({100 * r["sparse_3x_loglik_rel_diff"]:+.2f}'
+                  f' % vs full), rmse to clean {s3["rmse_to_clean"]:.5f} '
+                  f'({100 * r["sparse_3x_rmse_clean_rel_diff"]:+.2f} %)')
     if 'constraint' in res:
         c = res['constraint']
         print(f'\n5. lwr_plane within 3 mm (Table 5.3), N = 100, {c["trials"]} trials: full '
