@@ -59,9 +59,10 @@ GPLVM, anything else the sparse class) and :func:`load_model` loads either kind.
 
 Threads: run with one BLAS thread (``OMP_NUM_THREADS=1`` before numpy is imported, or
 :func:`latent_control.blas_threads.set_blas_threads(1)`), as the nodes do. On this
-2-core machine shared with other processes the 500-evaluation bimanual fit took
-0.34 s single-threaded and 0.51 s with default threading (GPy: 2.1 s and 2.6 s);
-the O(N^3) work at these sizes is too small to gain from a second thread.
+2-core machine shared with other processes (load 5-10) the 500-evaluation bimanual
+fit took 0.45 s single-threaded and 1.33 s with default threading (GPy: 2.6 s and
+4.4 s, bench/bench_gplvm.py in one run); the O(N^3) work at these sizes is too small
+to gain from a second thread.
 
 Units: the likelihood and the predictive variance are in normalised data units
 (each joint centred and scaled to unit std, ``normalise=True``); ``decode`` returns
