@@ -47,10 +47,11 @@ The optimiser budget is ``--max-iter`` L-BFGS-B iterations
 TmP template noise for the DMP: with the thesis's sigma_T^2 = 1e-3 the latent
 sequences of this implementation (template extent 2 latent units, N(0, 1)
 translations) bend by up to ~0.1 latent units relative to each other, and a DMP
-modulated from the first sequence misses the others by 6-8 mm at widths 3-5 (success
-0.12 / 0.0); 1e-5 keeps the sequences translated copies (0.92 / 0.72 on the noisy
-position set). The latent scale of the thesis is not stated, so ``--tmp-sigma2``
-sets it; the result records the value used.
+modulated from the first sequence misses the others by several mm (noisy position
+set, 100 iterations: success <= 0.08 at widths 1-10 for every initialisation);
+1e-5 keeps the sequences translated copies (tmp-gplvm-lines: 0.88-1.0 at widths
+1-8). The latent scale of the thesis is not stated, so ``--tmp-sigma2`` sets it;
+the result records the value used.
 
 JSON: ``ratio[set][noise][method/interp]`` is the list of success ratios over
 ``widths``; ``task_rmse`` holds the matching median task-space RMSEs (m) and
