@@ -177,7 +177,8 @@ def test_full_learner_4d_grid_and_actions(hands):
 
 def test_training_learns_to_reach(hands):
     """TD(0) in a perfect latent space learns to reach the target (small, fast set-up)."""
-    task = hands.with_settings(obstacles=[], action_magnitude=1.0, steps=100)
+    task = hands.with_settings(obstacles=[], action_magnitude=1.0, latent_action_magnitude=None,
+                               steps=100)
     res = train_td0(HandsLatent(), task, episodes=150, trials=2, seed=0, eval_starts=20,
                     block=30)
     assert res.episode_rewards.shape == (2, 150)
@@ -204,3 +205,16 @@ def test_training_with_first_order_tracking_runs(hands):
     assert np.all(np.isfinite(res.episode_rewards))
     with pytest.raises(ValueError, match='unknown settings'):
         train_td0(model, hands, episodes=1, steps=1, bogus=1)
+
+
+def test_terminal_update_teaches_obstacle_values(hands):
+    """The terminal-point update lowers the values the look-ahead sees inside the obstacle."""
+    task = hands.with_settings(latent_action_magnitude=1.0, steps=60, start_std=0.05,
+                               start_mean=np.array([0.5, 0.85, 0.6, 0.85]))
+    inside = np.array([[0.5, 0.7, 0.6, 0.7], [0.4, 0.72, 0.5, 0.72], [0.6, 0.73, 0.7, 0.73]])
+    v = {}
+    for update in (True, False):
+        res = train_td0(HandsLatent(), task, episodes=40, trials=1, seed=2, eval_starts=2,
+                        eval_steps=2, terminal_update=update)
+        v[update] = res.value_functions[0].value(res.env.encode(inside)).mean()
+    assert v[True] < v[False] - 1.0

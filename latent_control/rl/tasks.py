@@ -28,6 +28,16 @@ Choices where the thesis is silent (and why)
   starts inside the obstacle are redrawn. Constraint tolerance 0.05 m (half the
   ball's width): with the thesis's 8 single-axis actions the 4-D learner moves one
   hand 0.01 m per step, so a tighter tolerance would make every action drop the ball.
+- ``bimanual_hands`` latent action 0.3 per (standardised) latent axis, the full
+  learner's 0.1 m/s as in the thesis. The thesis gives no scale of its latent
+  space; here latents are standardised (unit std, about 0.55 m of hand motion per
+  unit), so 0.1 moved the hands only ~0.005 m per step and the discount horizon
+  ``1 / (1 - gamma) = 20`` steps covered 0.2 latent units. Measured with 4 trials
+  x 400 episodes, greedy success from held-out starts: 1 % with 0.1 and 32 % with
+  0.3 without the terminal-point update of :mod:`latent_control.rl.training`;
+  with it 64 % with 0.2 and 84 % with 0.3 (0.3 moves the hands ~0.016 m per step,
+  about the full learner's diagonal speed). A 25-trial x 5000-episode run with 0.1
+  and no terminal update reached 0 % (greedy paths stalled at the obstacle).
 - ``bimanual_arms`` / ``lwr_plane`` layout: the thesis only shows figures. Both are
   laid out from the demonstrations in their task plane (the hands' plane; the
   constraint plane of the LWR): the principal axes ``(s, t)`` of the demonstrated
@@ -98,6 +108,9 @@ class Task:
     episodes, steps : int
     action_magnitude : float
         Per-axis speed (learner units / s).
+    latent_action_magnitude : float or None
+        Per-axis speed of the latent learners when it differs from the full
+        learner's (``bimanual_hands``).
     diagonals : bool
     latent_grid : int
         RBF centres per latent dimension; ``full_grid`` for the full learner.
@@ -132,6 +145,7 @@ class Task:
     episodes: int = 5000
     steps: int = 500
     action_magnitude: float = 0.1
+    latent_action_magnitude: Optional[float] = None
     diagonals: bool = False
     latent_grid: int = 20
     full_grid: int = 20
@@ -328,7 +342,8 @@ class Task:
         """Return the scalar settings as a JSON-serialisable dict."""
         keys = ['name', 'theta', 'reward', 'penalty', 'constraint_tol', 'variance_threshold',
                 'start', 'start_std', 'alpha', 'gamma', 'beta', 'dt', 'episodes', 'steps',
-                'action_magnitude', 'diagonals', 'latent_grid', 'full_grid', 'success_radius']
+                'action_magnitude', 'latent_action_magnitude', 'diagonals', 'latent_grid',
+                'full_grid', 'success_radius']
         out = {k: getattr(self, k) for k in keys}
         out['target'] = np.asarray(self.target).tolist()
         out['obstacles'] = [[np.asarray(lo).tolist(), np.asarray(hi).tolist()]
@@ -426,6 +441,7 @@ def make_task(name, **overrides):
             'start': 'task_gaussian', 'start_mean': np.array([1.0, 1.0, 1.1, 1.0]),
             'start_std': 0.1, 'alpha': 0.9, 'gamma': 0.95, 'beta': 10.0, 'dt': 0.1,
             'episodes': 5000, 'steps': 500, 'diagonals': False, 'success_radius': 0.1,
+            'latent_action_magnitude': 0.3,
             'learners': ('gplvm', 'full')}
         info.setdefault('hand_offset', [0.1, 0.0])
     else:

@@ -19,6 +19,14 @@ Choices the thesis leaves open
   ``[0, 1 / (1 - gamma))``: the hovering plateau's value ``r / (1 - gamma)`` beat
   the unvisited target's mean initial value); optimism everywhere makes the soft-max
   explore what it has not seen until the values there are learnt.
+- Terminal points: the look-ahead evaluates ``V(z + dt u)`` also where the step
+  would end the episode (inside an obstacle, beyond the boundary), but TD(0) only
+  updates the states an episode passes through, so those values kept their
+  optimistic initial weights and the greedy policy stepped into the obstacle
+  (measured: 68 % of greedy runs on ``bimanual_hands``). With
+  ``terminal_update=True`` (default) a terminal transition also moves the value of
+  the point it ended at towards the penalty, ``w += alpha (R0 - V(z')) b(z')``, so
+  the look-ahead learns where the episode ends.
 - Reward curve: the mean over trials of the accumulated episode reward (penalty
   included), averaged in blocks of ``block`` episodes (default ``episodes // 50``,
   at least 1); the per-trial block means give the ``+-`` s.d. band.
@@ -158,7 +166,10 @@ def make_learner(task, model, *, grid_n=None, width=0.6, **env_kw):
     if grid_n is None:
         grid_n = task.full_grid if env.is_full else task.latent_grid
     grid = RBFGrid(env.lower, env.upper, grid_n, width=width)
-    actions = axis_actions(env.dim, task.action_magnitude, task.diagonals)
+    mag = task.action_magnitude
+    if not env.is_full and task.latent_action_magnitude is not None:
+        mag = task.latent_action_magnitude
+    actions = axis_actions(env.dim, mag, task.diagonals)
     return env, grid, actions
 
 
@@ -263,7 +274,8 @@ def train_td0(latent_model, task, *, episodes=None, steps=None, trials=1, seed=0
         ``block``, ``eval_starts`` (100), ``eval_steps``,
         ``eval_seed``, ``snapshots`` (number of trial-0 trajectories kept, 0),
         ``tracking``, ``tau``, ``noise_std``, ``encode_method``, ``margin``,
-        ``learner`` (a name stored in the value functions' meta).
+        ``learner`` (a name stored in the value functions' meta),
+        ``terminal_update`` (True: see the module docstring).
 
     Returns
     -------
@@ -287,6 +299,7 @@ def train_td0(latent_model, task, *, episodes=None, steps=None, trials=1, seed=0
     eval_steps = int(s.pop('eval_steps', steps))
     eval_seed = int(s.pop('eval_seed', seed + 1))
     n_snap = int(s.pop('snapshots', 0))
+    terminal_update = bool(s.pop('terminal_update', True))
     learner = s.pop('learner', type(latent_model).__name__)
     env_kw = {k: s.pop(k) for k in ('tracking', 'tau', 'noise_std', 'encode_method', 'margin')
               if k in s}
@@ -327,6 +340,13 @@ def train_td0(latent_model, task, *, episodes=None, steps=None, trials=1, seed=0
         if n_active < trials:
             step *= active
         vals.update(Wf, state, step, rowoff, S)
+        if terminal_update and terminal.any():
+            t = np.flatnonzero(terminal & active)
+            if t.size:
+                ti, tv = grid.active(S_cmd[t], check=False)
+                ti += rowoff[t, None]
+                vt = np.einsum('bk,bk->b', Wf[ti], tv)
+                Wf[ti] += (alpha * (r[t] - vt))[:, None] * tv
         agent_steps += n_active
         acc += r
         t_ep += 1
