@@ -674,10 +674,18 @@ class GPLVM:
         ``'log'`` (``h = floor + e^y``). No bounds are needed either way; with the
         same 500-evaluation budget softplus reached higher likelihoods than log on
         the synthetic data of thesis 3.3.1 (e.g. 8,398 vs 7,517).
-    profile_variance : bool
+    profile_variance : bool or None
         Maximise the likelihood over the SE variance phi in closed form and optimise
-        lengthscale, ``bias / phi`` and ``noise / phi`` (default True; used when
-        variance, bias and noise are all free). The optimum is the same, but the
+        lengthscale, ``bias / phi`` and ``noise / phi`` (used when variance, bias and
+        noise are all free). Default None: on, except with a ``template_prior``.
+        The profiled path differs: phi* drops at once (lwr_position TmP-GPLVM, 10
+        sequences, ``sigma2 = 1e-5``, lines init: phi 1 -> 0.13 in 5 iterations) and
+        L-BFGS-B then shrinks the lengthscale (0.56-0.64 against 1.3-1.5 unprofiled),
+        a basin it leaves only slowly: after 150 iterations log-likelihood 6,642
+        against 8,013 unprofiled, and translated templates decode 46 % against 100 %
+        of the left-out sequences within 3.2 mm (after 1,000 iterations both reach
+        about 8,100-8,200). With TmP's stiff latent layout the plain parametrisation
+        is therefore the default. The optimum is the same, but the
         optimiser converges much faster: on the synthetic data of thesis 3.3.1 it
         reached about 19,000 in 500 evaluations from PCA against 8,400 without
         (:func:`gp_profile_neg_log_likelihood`). The noise floor then applies to
@@ -719,7 +727,7 @@ class GPLVM:
                  unwrap=False, template_prior=None, back_constraints=None, dynamics=None,
                  dynamics_options=None, latent_priors=(), init_options=None,
                  best_inits=('mds', 'isomap', 'pca'), tol=1e-9, encoder_options=None,
-                 min_noise=1e-6, hyper_transform='softplus', profile_variance=True,
+                 min_noise=1e-6, hyper_transform='softplus', profile_variance=None,
                  hyper_scale=1.5):
         if isinstance(latent_dim, bool) or not isinstance(latent_dim, numbers.Integral) \
                 or latent_dim < 1:
@@ -795,7 +803,7 @@ class GPLVM:
             raise ValueError(f'hyper_transform must be one of {HYPER_TRANSFORMS}, got '
                              f'{hyper_transform!r}')
         self.hyper_transform = hyper_transform
-        self.profile_variance = bool(profile_variance)
+        self.profile_variance = None if profile_variance is None else bool(profile_variance)
         self.hyper_scale = float(hyper_scale)
         if not (np.isfinite(self.hyper_scale) and self.hyper_scale > 0):
             raise ValueError(f'hyper_scale must be a positive float, got {hyper_scale!r}')
@@ -1143,7 +1151,10 @@ class GPLVM:
         self._free = self._free_mask()
         self._floor = np.zeros(4)
         self._floor[3] = min(self.min_noise, 0.5 * self.kernel.noise)
-        self._profile = bool(self.profile_variance and max_iter > 0 and not (
+        profile = self.profile_variance
+        if profile is None:
+            profile = not self.template_prior
+        self._profile = bool(profile and max_iter > 0 and not (
             {'variance', 'bias', 'noise'} & set(self.fixed)))
         if self._profile:
             # optimise (l, beta = bias / phi, rho = noise / phi); phi is maximised out
