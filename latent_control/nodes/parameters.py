@@ -72,7 +72,11 @@ def declare_parameters(node, specs):
     for spec in specs:
         ptype = _ptype(spec)
         # Doubles accept integers too (``-p rate:=100``): dynamic typing, then coerced.
-        dynamic = ptype == Parameter.Type.DOUBLE
+        # String choices such as 'true'/'false' come from ``-p x:=false`` as a bool:
+        # dynamic typing, then the bool is spelled as the choice it names.
+        boolish = (spec.choices is not None and ptype == Parameter.Type.STRING
+                   and {'true', 'false'} <= set(spec.choices))
+        dynamic = ptype == Parameter.Type.DOUBLE or boolish
         descriptor = ParameterDescriptor(
             description=spec.description, read_only=spec.read_only,
             dynamic_typing=dynamic, type=0 if dynamic else ptype.value)
@@ -90,7 +94,12 @@ def declare_parameters(node, specs):
             value = node.get_parameter(spec.name).value
         if dynamic and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
-        if dynamic and not isinstance(value, float):
+        if boolish and isinstance(value, bool):
+            value = 'true' if value else 'false'
+        if boolish and not isinstance(value, str):
+            raise ValueError(f'parameter {spec.name!r} must be one of {list(spec.choices)}, '
+                             f'got {value!r}')
+        if dynamic and not boolish and not isinstance(value, float):
             raise ValueError(f'parameter {spec.name!r} must be a number, got {value!r}')
         if isinstance(value, tuple):
             value = list(value)
