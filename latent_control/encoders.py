@@ -78,11 +78,22 @@ class GPEncoder:
         Maximise the marginal likelihood over the log-hyperparameters (default True).
     max_iter : int
         L-BFGS-B iterations for the hyperparameters.
+    max_noise : float
+        Upper bound of the noise variance relative to the mean latent variance
+        (default 1e-4). The marginal likelihood over the Z targets otherwise
+        explains a rough y -> z map as noise (bimanual_arms: noise 5e-4, training
+        postures encoded up to 0.21 off; lwr_position TmP from a random start: noise
+        0.08, up to 2.1 off on a latent spread of 1.9). The lengthscale is bounded
+        below by the median nearest-neighbour distance of X (shorter ones map
+        everything between the training postures to the bias, i.e. a constant) and
+        above by 10 times its initial value. With these bounds the maximum
+        training-posture error is 0.09 and 0.02 there.
 
     """
 
     def __init__(self, X, Z, *, kernel=None, fit_hyperparameters=True, max_iter=200,
-                 _alpha=None):
+                 max_noise=1e-4, _alpha=None):
+        self.max_noise = float(max_noise)
         self.X = np.asarray(X, dtype=float)
         self.Z = np.asarray(Z, dtype=float)
         if self.X.ndim != 2 or self.Z.ndim != 2 or len(self.X) != len(self.Z):
@@ -118,7 +129,14 @@ class GPEncoder:
             return nll, dlog
 
         t0 = kernel.to_log()
-        bounds = [(-15, 15), (t0[1] - 7.0, t0[1] + 5.0), (-25, 10), (np.log(1e-10), 10)]
+        zvar = max(float(np.mean(np.var(Z, axis=0))), 1e-12)
+        d2 = sq_dist(X)
+        d2.flat[::len(X) + 1] = np.inf
+        nn = float(np.sqrt(np.median(np.min(d2, axis=1)))) if len(X) > 1 else 1.0
+        lo_l = np.log(max(min(nn, np.exp(t0[1])), 1e-6))
+        bounds = [(-15, 15), (lo_l, max(t0[1] + np.log(10.0), lo_l + 1.0)), (-25, 10),
+                  (np.log(1e-10 * zvar), np.log(self.max_noise * zvar))]
+        t0 = np.clip(t0, [b[0] for b in bounds], [b[1] for b in bounds])
         best_x, best_f = t0, fun(t0)[0]
         for shift in (0.0, np.log(0.5), np.log(2.0)):
             start = t0.copy()

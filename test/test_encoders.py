@@ -116,3 +116,51 @@ def test_encode_bad_shapes(model):
     with pytest.raises(ValueError, match='n_starts'):
         MLEncoder(model.latent_, model._Yn, model._alpha, model._Kinv, model.kernel_,
                   n_starts=0)
+
+
+def _gp_encoder_checks(model, Y):
+    """Training postures encode close by; the map is not constant and continuous."""
+    Z = model.latent_
+    spread = np.sqrt(np.sum(np.var(Z, axis=0)))
+    Ze = model.encode(Y, 'gp')
+    err = np.linalg.norm(Ze - Z, axis=1)
+    assert err.max() < 0.1 * spread, (err.max(), spread)
+    assert np.all(np.std(Ze, axis=0) > 0.5 * np.std(Z, axis=0))
+    # between two training postures the encoding moves gradually (no jumps)
+    i, j = 0, len(Y) // 2
+    t = np.linspace(0.0, 1.0, 201)[:, None]
+    Zl = model.encode((1 - t) * Y[i] + t * Y[j], 'gp')
+    steps = np.linalg.norm(np.diff(Zl, axis=0), axis=1)
+    assert steps.max() < 0.05 * spread, steps.max()
+    return err.max() / spread
+
+
+def test_gp_encoder_training_postures_synthetic(model):
+    Y = model.decode(model.latent_)[0]
+    _gp_encoder_checks(model, Y)
+    # a small synthetic model fitted from PCA
+    rng = np.random.default_rng(0)
+    Zt = rng.standard_normal((30, 2))
+    K = kernel_matrix(Zt, KernelParams(1.0, 1.0, 1e-8, 1e-4))
+    Ys = np.linalg.cholesky(K) @ rng.standard_normal((30, 5))
+    small = GPLVM(2, seed=0).fit(Ys, max_iter=200)
+    _gp_encoder_checks(small, Ys)
+    enc = small.encoder('gp')
+    assert enc.kernel.noise <= 1e-4 * np.mean(np.var(small.latent_, axis=0)) * (1 + 1e-9)
+
+
+def test_gp_encoder_lwr_position_tmp_random_start():
+    """A random-start TmP-GPLVM (once: encoder noise 0.08, training errors up to 2.1)."""
+    from latent_control.demonstrations import make_demonstrations
+    demo = make_demonstrations('lwr_position')
+    keep = np.isin(demo.sequences, np.unique(demo.sequences)[::3])
+    Y, seq = demo.Y[keep], demo.sequences[keep]
+    model = GPLVM(2, init='random', seed=0, template_prior=True).fit(Y, seq, 100)
+    _gp_encoder_checks(model, Y)
+
+
+def test_gp_encoder_bimanual_training_postures():
+    from latent_control.demonstrations import make_demonstrations
+    demo = make_demonstrations('bimanual_arms')
+    model = GPLVM(2, seed=0).fit(demo.Y, max_iter=150)
+    _gp_encoder_checks(model, demo.Y)
