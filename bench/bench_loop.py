@@ -225,6 +225,8 @@ def run_loop(work, rate, seconds, kind, profile_dir=None):
                               'dataset_path': str(work / 'none.npz'), 'max_variance': 10.0},
                     profile=True)
         graph.start('policy', {'model_path': str(model_path), 'mode': 'dmp',
+                               'trigger': os.environ.get('BENCH_POLICY_TRIGGER',
+                                                         'latent_state'),
                                'rate': float(rate), 'duration': 4.0,
                                'tau': 4.0 / max(seconds + 4.0, 1.0), 'goal_tolerance': 0.0,
                                'timeout': float(seconds) + 30.0, 'max_variance': 10.0},

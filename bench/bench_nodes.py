@@ -322,6 +322,8 @@ def bench_loop(work, rate, seconds):
         graph.start('model', {'model_path': str(model_path),
                               'dataset_path': str(work / 'none.npz'), 'max_variance': 10.0})
         graph.start('policy', {'model_path': str(model_path), 'mode': 'dmp',
+                               'trigger': os.environ.get('BENCH_POLICY_TRIGGER',
+                                                         'latent_state'),
                                'rate': float(rate), 'duration': 4.0,
                                'tau': 4.0 / max(seconds, 1.0), 'goal_tolerance': 0.0,
                                'timeout': float(seconds) + 5.0, 'max_variance': 10.0})

@@ -9,7 +9,8 @@
     seed: 0
     template_prior: false
     sequence_length: 0
-    sparse_inducing: 0
+    sparse: auto
+    n_inducing: 100
     warm_start: true
     encoder: gp
     max_variance: 0.5

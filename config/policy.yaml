@@ -18,6 +18,7 @@
     encoder: gp
     model_status_topic: model/status
     threads: 1
+    trigger: timer
     episodes: 5000
     steps: 1000
     trials: 1

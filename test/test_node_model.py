@@ -8,7 +8,7 @@ from harness import wait_until
 from latent_control.dataset import Dataset
 from latent_control.nodes.health import STATUS_QOS
 from latent_control.nodes.messages import joint_state
-from latent_control.nodes.model import LATCHED_QOS, ModelNode, warm_start_latent
+from latent_control.nodes.model import fit_model, LATCHED_QOS, ModelNode, warm_start_latent
 from nav_msgs.msg import OccupancyGrid
 import numpy as np
 import pytest
@@ -137,10 +137,12 @@ def test_fit_encode_decode_gate_and_bad_input(ros_context, tmp_path):
         _stamped(NAMES, [0, 0, 0], 43),
         _stamped(NAMES, [np.inf, 0, 0, 0], 44),
     ]
-    for msg in bad_latent:
-        lc.publish(msg)
-    for msg in bad_joints:
-        js.publish(msg)
+    # one at a time: latent_command is a keep-last-1 stream (a burst keeps the newest)
+    for pub, msg in [(lc, m) for m in bad_latent] + [(js, m) for m in bad_joints]:
+        before = sum(node.health.rejections.values())
+        pub.publish(msg)
+        wait_until(lambda: sum(node.health.rejections.values()) > before, 5,
+                   f'the rejection of the message stamped {msg.header.stamp.sec}')
     status = _status(ctx, lambda s: s['rejected_total'] >= len(bad_latent) + len(bad_joints))
     reasons = set(status['rejections'])
     assert {'latent_command:variance', 'latent_command:non_finite',
@@ -314,3 +316,45 @@ def test_joint_trajectory_command_format(ros_context, tmp_path):
     t = cmd.points[0].time_from_start
     assert (t.sec, t.nanosec) == (0, 250000000)
     assert (cmd.header.stamp.sec, cmd.header.stamp.nanosec) == (0, 0)  # start now
+
+
+def test_fit_model_sparse_forced_auto_and_off(tmp_path):
+    from latent_control.gplvm import GPLVM, load_model
+    from latent_control.sparse_gplvm import SparseGPLVM
+    data = _write_dataset(tmp_path / 'data.npz', _postures(40))
+    settings = dict(latent_dim=2, init='pca', max_iter=20, seed=0, template_prior=False,
+                    sequence_length=0, n_inducing=8, encoder='gp')
+    model, summary = fit_model(data, sparse='true', **settings)
+    assert isinstance(model, SparseGPLVM) and summary['sparse']
+    assert model.inducing_.shape == (8, 2) and np.isfinite(summary['log_likelihood'])
+    model.save(str(tmp_path / 'sparse.npz'))
+    loaded = load_model(str(tmp_path / 'sparse.npz'))
+    assert isinstance(loaded, SparseGPLVM)
+    np.testing.assert_allclose(loaded.decode(model.latent_[:3])[0],
+                               model.decode(model.latent_[:3])[0], atol=1e-9)
+    for choice in ('auto', 'false'):  # 40 postures: the full model
+        model, summary = fit_model(data, sparse=choice, **settings)
+        assert isinstance(model, GPLVM) and not summary['sparse']
+    with pytest.raises(ValueError, match='sparse'):
+        fit_model(data, sparse='sometimes', **settings)
+
+
+def test_process_fits_sparse_when_forced_serves_and_stops_on_sigint(
+        ros_context, launch_node, tmp_path):
+    ctx = ros_context
+    _write_dataset(tmp_path / 'data.npz', _postures(30))
+    node = launch_node('model', params={'model_path': str(tmp_path / 'model.npz'),
+                                        'dataset_path': str(tmp_path / 'data.npz'),
+                                        'max_iter': 30,
+                                        'sparse': 'true', 'n_inducing': 10})
+    ok, message = ctx.call_trigger('/model/fit', timeout=60)
+    assert ok, message
+    assert json.loads(message)['sparse']
+    latent = ctx.collect('latent_state', JointState)
+    js = ctx.publisher('joint_states', JointState, 10)
+    ctx.wait_for_subscribers(js, timeout=10)
+    js.publish(_stamped(NAMES, _postures(1)[0], 7))
+    assert latent.wait_for(1, 10)[0].header.stamp.sec == 7
+    t0 = time.monotonic()
+    assert node.stop(timeout=10) == 0  # SIGINT: a clean exit, no SIGKILL needed
+    assert time.monotonic() - t0 < 5

@@ -148,7 +148,10 @@ def test_dmp_run_reaches_goal_and_gate_blocks_far_goal(ros_context, tmp_path):
     # bad latent input is rejected and counted
     bad = ctx.publisher('latent_state', JointState, 10)
     ctx.wait_for_subscribers(bad, 1)
+    # one at a time: latent_state is a keep-last-1 stream (a burst keeps the newest)
     bad.publish(joint_state(['latent_0', 'latent_1', 'latent_2'], [0.0, 0.0, 0.0]))
+    wait_until(lambda: 'latent_state:wrong_dimension' in policy.health.rejections, 5,
+               'the 3-D latent state to be rejected')
     bad.publish(joint_state(LATENT, [np.nan, 0.0]))
     goal_before = policy.goal.copy()
     goal_pub.publish(joint_state(NAMES[:3] + ['elsewhere'], [0.0] * 4))
@@ -206,3 +209,23 @@ def test_td0_train_then_run(ros_context, tmp_path):
     controller = policy.controller
     step_size = np.abs(controller.dt * controller.actions * controller.scale).max()
     assert np.abs(steps).max() <= step_size + 1e-9
+
+
+def test_event_driven_trigger_steps_once_per_latent_state(ros_context, tmp_path):
+    ctx = ros_context
+    _sequences_dataset(tmp_path / 'data.npz')
+    model_node = _fit(ctx, tmp_path)
+    Z = model_node.served.model.latent_
+    rows = demonstration_rows(model_node.served.model.sequences_, 0)
+    policy = _policy(ctx, tmp_path, trigger='latent_state', goal_tolerance=0.05)
+    echo = _Echo(ctx, Z[rows[0]] + 0.05)
+    ctx.wait_for_subscribers(echo.pub, 1)
+    wait_until(lambda: echo.publish_start() or policy.latest is not None, 5, 'a latent state')
+    assert ctx.call_trigger('/policy/start')[0]
+    echo.publish_start()  # the first state after the start sets the loop going
+    status = _status(ctx, 'policy', lambda s: s['last_run'] is not None, timeout=15)
+    run = status['last_run']
+    # every step comes from a latent_state callback: the echo's perfect tracking closes
+    # the loop, the DMP (1 s at rate 50) ends after about 50 steps of 1 / rate each
+    assert run['ended'] == 'reached' and run['reached'], run
+    assert 50 <= run['ticks'] <= 60 and run['sent'] >= 45, run

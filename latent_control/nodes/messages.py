@@ -1,5 +1,7 @@
 """Conversions between ROS messages and numpy arrays (no validation logic here)."""
 
+from array import array
+
 import numpy as np
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -7,7 +9,12 @@ from sensor_msgs.msg import JointState
 # joint_states: best effort, keep last 10 (rclpy's sensor-data profile), which a
 # reliable publisher also matches.
 JOINT_STATES_QOS = qos_profile_sensor_data
-COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+# Streamed commands (joint_command, latent_command) and the policy's latent_state
+# input: reliable as the interface contract says, but keep-last 1. A command older than
+# the newest one is worthless to a controller, and a deeper reliable queue only turns a
+# scheduling hiccup into latency that every later command inherits (measured: p99
+# 24 ms at 200 Hz with depth 10). Depth 1 drops the stale ones instead.
+COMMAND_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def joint_state(names, positions, stamp=None, velocities=None):
@@ -38,3 +45,24 @@ def joint_state(names, positions, stamp=None, velocities=None):
     if velocities is not None:
         msg.velocity = np.asarray(velocities, dtype=float).tolist()
     return msg
+
+
+def float_array(values):
+    """
+    Return ``values`` as an ``array.array('d')`` for a message's float64 sequence field.
+
+    Assigning an ``array('d')`` skips the per-element type and range checks the
+    generated setters run on a list (the cheapest way to fill ``position`` at 1 kHz).
+
+    Parameters
+    ----------
+    values : numpy.ndarray, shape (K,)
+        Float values.
+
+    Returns
+    -------
+    array.array
+        Type code ``'d'``, length K.
+
+    """
+    return array('d', np.ascontiguousarray(values, dtype=float).tobytes())

@@ -52,8 +52,9 @@ Parameters
 ``dataset_path``, ``model_path``, ``latent_dim`` (2), ``init`` (``pca`` | ``mds`` |
 ``isomap`` | ``random`` | ``lines`` | ``best``), ``max_iter`` (500), ``seed``,
 ``template_prior`` (false; sequences are resampled to ``sequence_length`` postures
-first, 0 = their median length), ``sparse_inducing`` (0 = full GPLVM, else the
-number of inducing points of the sparse model), ``warm_start`` (true: a data set
+first, 0 = their median length), ``sparse`` (``auto``: the sparse GPLVM of
+:mod:`latent_control.sparse_gplvm` above ``SPARSE_ABOVE`` = 2,000 postures, the full
+one up to it; ``true`` / ``false`` force it) with ``n_inducing`` (100), ``warm_start`` (true: a data set
 that grew is fitted from the current model's latent points for the postures it
 already had and the encoder's points for the new ones; false: from ``init``),
 ``encoder`` (``gp`` | ``ml`` | ``gp+ml`` | ``ll``), ``max_variance`` (0.5) and
@@ -80,7 +81,7 @@ from latent_control.blas_threads import set_blas_threads
 from latent_control.dataset import Dataset
 from latent_control.joint_map import JointMap, latent_names, RejectedInput
 from latent_control.nodes.health import ERROR, Health, OK, WARN
-from latent_control.nodes.messages import COMMAND_QOS
+from latent_control.nodes.messages import COMMAND_QOS, float_array
 from latent_control.nodes.parameters import declare_parameters, Param
 from latent_control.nodes.runner import run_node
 from nav_msgs.msg import OccupancyGrid
@@ -119,8 +120,9 @@ PARAMS = (
     Param('template_prior', False, 'Fit a TmP-GPLVM (needs sequences).'),
     Param('sequence_length', 0, 'Postures per resampled sequence for the template prior '
           '(0: median length).', minimum=0),
-    Param('sparse_inducing', 0, 'Inducing points of a sparse GPLVM (0: full GPLVM).',
-          minimum=0),
+    Param('sparse', 'auto', 'Sparse GPLVM: auto (above SPARSE_ABOVE = 2000 postures), true '
+          'or false.', choices=('auto', 'true', 'false')),
+    Param('n_inducing', 100, 'Inducing points of the sparse GPLVM.', minimum=1),
     Param('warm_start', True, 'Start a fit on a grown data set from the current model.'),
     Param('encoder', 'gp', 'Encoder of joint_states -> latent_state.', choices=ENCODER_CHOICES),
     Param('max_variance', 0.5, 'Largest predictive variance for which a joint command is '
@@ -270,7 +272,7 @@ def prior_variance(model):
 
 
 def fit_model(data, *, latent_dim, init, max_iter, seed, template_prior, sequence_length,
-              sparse_inducing, encoder, previous=None):
+              sparse='auto', n_inducing=100, encoder='gp', previous=None):
     """
     Fit a model on a data set (the work of ``~/fit``, run on the worker thread).
 
@@ -284,8 +286,12 @@ def fit_model(data, *, latent_dim, init, max_iter, seed, template_prior, sequenc
         Fit a TmP-GPLVM on the sequences, resampled to ``sequence_length`` postures.
     sequence_length : int
         0 for the median length.
-    sparse_inducing : int
-        0 for the full GPLVM, else the inducing points of the sparse model.
+    sparse : str or bool
+        ``'auto'`` (the sparse model above
+        ``latent_control.sparse_gplvm.SPARSE_ABOVE`` postures, after resampling),
+        ``'true'`` / True or ``'false'`` / False.
+    n_inducing : int
+        Inducing points of the sparse model.
     encoder : str
         Encoder built (and saved) with the model.
     previous : fitted GPLVM or None
@@ -297,7 +303,7 @@ def fit_model(data, *, latent_dim, init, max_iter, seed, template_prior, sequenc
     summary : dict
 
     """
-    from latent_control.gplvm import make_model
+    from latent_control.sparse_gplvm import make_gplvm, SPARSE_ABOVE
     t0 = time.perf_counter()
     if len(data) < 3:
         raise ValueError(f'the data set has {len(data)} postures; a fit needs at least 3')
@@ -321,8 +327,12 @@ def fit_model(data, *, latent_dim, init, max_iter, seed, template_prior, sequenc
     settings = {'init': init_value, 'seed': int(seed)}
     if template_prior:
         settings['template_prior'] = True
-    sparse = {'n_inducing': int(sparse_inducing)} if sparse_inducing else None
-    model = make_model(int(latent_dim), sparse=sparse, **settings)
+    choice = sparse_choice(sparse)
+    if choice is None:
+        choice = Y.shape[0] > SPARSE_ABOVE
+    model = make_gplvm(int(latent_dim), n_points=Y.shape[0],
+                       sparse={'n_inducing': int(n_inducing)} if choice else False, **settings)
+    summary['sparse'] = type(model).__name__ == 'SparseGPLVM'
     model.fit(Y, sequences=sequences, max_iter=int(max_iter))
     model.encoder(encoder)  # build it now: saved with the model, no first-message delay
     summary.update({
@@ -342,6 +352,24 @@ def fit_model(data, *, latent_dim, init, max_iter, seed, template_prior, sequenc
         }
     summary['seconds'] = round(time.perf_counter() - t0, 3)
     return model, summary
+
+
+def sparse_choice(value):
+    """
+    Return the ``sparse`` parameter as None (automatic), True or False.
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is none of ``'auto'``, ``'true'``, ``'false'`` or a bool.
+
+    """
+    if isinstance(value, bool):
+        return value
+    choices = {'auto': None, 'true': True, 'false': False}
+    if str(value).lower() not in choices:
+        raise ValueError(f"sparse must be 'auto', 'true' or 'false', got {value!r}")
+    return choices[str(value).lower()]
 
 
 def save_model_atomically(model, path):
@@ -378,6 +406,11 @@ class _Served:
         self.stamp = stamp
         self.version = version
         self.prior_variance = prior_variance(model)
+        # Output messages built once per served model; the hot paths only set the stamp
+        # and the values (safe: every callback of the node runs on one executor thread).
+        self.latent_msg = JointState()
+        self.latent_msg.name = list(self.latent_names)
+        self.joint_index_cache = (None, None)  # (names as last received, their indices)
 
 
 def model_joint_names(model):
@@ -414,6 +447,11 @@ class ModelNode(Node):
         self.load_error = None
         self._fit_thread = None
         self._wake = self.create_guard_condition(lambda: None)
+        # hot-path settings read once (parameters are fixed after start-up)
+        self._encoder = p['encoder']
+        self._max_variance = float(p['max_variance'])
+        self._relative = bool(p['variance_relative'])
+        self._command_msg = command_message(p['command_format'], p['trajectory_time'])
         self.latent_pub = self.create_publisher(JointState, 'latent_state', LATENT_QOS)
         msg_type = {'joint_state': JointState, 'float64_multi_array': Float64MultiArray,
                     'joint_trajectory': JointTrajectory}[p['command_format']]
@@ -465,6 +503,7 @@ class ModelNode(Node):
         names = model_joint_names(model)
         self.version += 1
         served = _Served(model, names, self.params['joints'], stamp, self.version)
+        served.latent_msg.header.frame_id = self.params['latent_frame']
         self.served = served  # one reference assignment: the callbacks see old or new
         self._publish_visuals(served)
 
@@ -525,23 +564,21 @@ class ModelNode(Node):
             self.health.count('joint_states_without_model')
             return
         try:
-            q = s.joint_map.extract(msg.name, msg.position)
+            q = _extract_cached(s, msg.name, msg.position)
         except RejectedInput as exc:
             self.health.reject('joint_states', exc.reason, exc.detail)
             return
         try:
-            z = s.model.encode(q, method=self.params['encoder'])[0]
+            z = s.model.encode(q, method=self._encoder)[0]
         except (ValueError, RuntimeError, np.linalg.LinAlgError) as exc:
             self.health.reject('joint_states', 'encoder_failed', str(exc))
             return
         if not np.all(np.isfinite(z)):
             self.health.reject('joint_states', 'encoder_failed', 'non-finite latent point')
             return
-        out = JointState()
+        out = s.latent_msg
         out.header.stamp = msg.header.stamp
-        out.header.frame_id = self.params['latent_frame']
-        out.name = s.latent_names
-        out.position = z.tolist()
+        out.position = float_array(z)
         self.latent_pub.publish(out)
         self.health.count('encoded')
 
@@ -572,11 +609,11 @@ class ModelNode(Node):
             self.health.reject('latent_command', exc.reason, exc.detail)
             return
         mean, var = s.model.decode(z[None, :])
-        gated = var[0] / s.prior_variance if self.params['variance_relative'] else var[0]
-        if not gated <= self.params['max_variance']:
+        gated = var[0] / s.prior_variance if self._relative else var[0]
+        if not gated <= self._max_variance:
             self.health.count('variance_rejections')
             self.health.reject('latent_command', 'variance',
-                               f'predictive variance {gated:.3g} > {self.params["max_variance"]}')
+                               f'predictive variance {gated:.3g} > {self._max_variance}')
             return
         q = mean[0, s.output_index]
         if not np.all(np.isfinite(q)):
@@ -586,21 +623,17 @@ class ModelNode(Node):
         self.health.count('decoded')
 
     def _command(self, s, q, stamp):
-        fmt = self.params['command_format']
-        if fmt == 'joint_state':
-            out = JointState()
+        out = self._command_msg
+        values = float_array(q)
+        if isinstance(out, JointState):
             out.header.stamp = stamp
             out.name = s.output_joints
-            out.position = q.tolist()
-            return out
-        if fmt == 'float64_multi_array':
-            return Float64MultiArray(data=q.tolist())
-        out = JointTrajectory()
-        out.joint_names = s.output_joints
-        t = self.params['trajectory_time']
-        point = JointTrajectoryPoint(positions=q.tolist())
-        point.time_from_start = Duration(sec=int(t), nanosec=int(round((t % 1.0) * 1e9)))
-        out.points = [point]
+            out.position = values
+        elif isinstance(out, Float64MultiArray):
+            out.data = values
+        else:
+            out.joint_names = s.output_joints
+            out.points[0].positions = values
         return out
 
     # ------------------------------------------------------------- services
@@ -638,7 +671,7 @@ class ModelNode(Node):
         future = Future()
         settings = {k: p[k] for k in ('latent_dim', 'init', 'max_iter', 'seed',
                                       'template_prior', 'sequence_length',
-                                      'sparse_inducing', 'encoder')}
+                                      'sparse', 'n_inducing', 'encoder')}
 
         def work():
             try:
@@ -678,6 +711,55 @@ class ModelNode(Node):
         response.success = True
         response.message = json.dumps(summary)
         return response
+
+
+def command_message(command_format, trajectory_time):
+    """
+    Build the reusable ``joint_command`` message of a command format.
+
+    Parameters
+    ----------
+    command_format : str
+        One of :data:`COMMAND_FORMATS`.
+    trajectory_time : float
+        ``time_from_start`` (s) of the ``joint_trajectory`` point.
+
+    Returns
+    -------
+    JointState, Float64MultiArray or JointTrajectory
+        Without values; a trajectory has its one point (zero header stamp: start now).
+
+    """
+    if command_format == 'joint_state':
+        return JointState()
+    if command_format == 'float64_multi_array':
+        return Float64MultiArray()
+    t = float(trajectory_time)
+    point = JointTrajectoryPoint()
+    point.time_from_start = Duration(sec=int(t), nanosec=int(round((t % 1.0) * 1e9)))
+    out = JointTrajectory()
+    out.points = [point]
+    return out
+
+
+def _extract_cached(served, names, positions):
+    """
+    Order a posture into the model's joint order, reusing the last message's indices.
+
+    Same result and errors as ``served.joint_map.extract(names, positions)``; a stream
+    with the same names in every message pays the name lookup once.
+    """
+    last_names, idx = served.joint_index_cache
+    if idx is None or names != last_names or len(positions) != len(names):
+        q = served.joint_map.extract(names, positions)
+        served.joint_index_cache = (list(names), served.joint_map.index(names))
+        return q
+    vals = np.asarray(positions, dtype=float)
+    if not np.all(np.isfinite(vals)):
+        return served.joint_map.extract(names, positions)  # raises with the bad names
+    out = np.empty(len(idx))
+    out[idx] = vals
+    return out
 
 
 def demonstration_markers(Z, sequences, frame, stamp):

@@ -4,8 +4,12 @@ The ``policy`` node: control in the latent space (a DMP or a TD(0) value functio
 Topics
 ------
 - subscribes ``latent_state`` (JointState of latent axes, from the model node) and,
-  while running, publishes ``latent_command`` at ``rate`` Hz (stamp copied from the
-  latest ``latent_state``, so a client can measure the loop's latency);
+  while running, publishes ``latent_command`` (stamp copied from the latest
+  ``latent_state``, so a client can measure the loop's latency): at ``rate`` Hz from
+  a timer (``trigger: timer``, default), or one command per ``latent_state`` message
+  computed in its callback (``trigger: latent_state``: event-driven, no wait for the
+  timer and one callback per cycle; the DMP still steps ``1 / rate`` s, so set
+  ``rate`` to the rate of ``joint_states``);
 - ``~/goal`` (JointState, a joint-space posture by joint name; encoded by the
   model's ``encoder``) and ``~/latent_goal`` (JointState of latent axes) set the
   DMP goal;
@@ -51,7 +55,7 @@ training postures) the greedy policy wandered off, while ``ml`` is exact but tak
 point and velocity),
 ``task`` (``bimanual_arms`` | ``bimanual_hands`` | ``lwr_plane``), ``value_path``,
 ``max_variance`` and ``variance_relative`` (as the model node's), ``encoder``,
-``model_status_topic``, ``threads``, and the TD(0) settings ``episodes``, ``steps``,
+``model_status_topic``, ``threads``, ``trigger`` (``timer`` | ``latent_state``), and the TD(0) settings ``episodes``, ``steps``,
 ``trials``, ``alpha``, ``gamma``, ``beta``, ``dt`` (0: the task's value), ``seed``,
 ``tracking`` (``perfect`` | ``first_order``).
 
@@ -66,26 +70,31 @@ import time
 from latent_control.blas_threads import set_blas_threads
 from latent_control.joint_map import JointMap, latent_names, RejectedInput
 from latent_control.nodes.health import ERROR, Health, OK, STATUS_QOS, WARN
+from latent_control.nodes.messages import COMMAND_QOS, float_array
 from latent_control.nodes.model import load_model, prior_variance, read_joint_names
 from latent_control.nodes.parameters import declare_parameters, Param
 from latent_control.nodes.runner import run_node
 import numpy as np
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-LATENT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+# latent_state in and latent_command out: only the newest matters (see COMMAND_QOS).
+LATENT_QOS = COMMAND_QOS
+TRIGGERS = ('timer', 'latent_state')
 TASKS = ('bimanual_arms', 'bimanual_hands', 'lwr_plane')
 
 PARAMS = (
     Param('model_path', 'model.npz', 'Model file (reloaded when the model node serves a new '
           'one).'),
     Param('mode', 'dmp', 'Controller.', choices=('dmp', 'td0')),
-    Param('rate', 20.0, 'latent_command rate (Hz).', minimum=0.1),
+    Param('rate', 20.0, 'latent_command rate (Hz); with trigger latent_state the nominal '
+          'rate of latent_state (the DMP step is 1 / rate).', minimum=0.1),
+    Param('trigger', 'timer', 'What computes a step: a timer at rate, or each latent_state '
+          'message (event-driven: no timer wait, one callback per cycle).', choices=TRIGGERS),
     Param('tau', 1.0, 'DMP speed factor.', minimum=1e-3),
     Param('duration', 2.0, 'Seconds the demonstration takes at tau = 1.', minimum=1e-3),
     Param('demo_index', 0, 'Demonstration sequence the DMP is learnt from.', minimum=0),
@@ -314,7 +323,18 @@ class PolicyNode(Node):
         self.create_service(Trigger, '~/stop', self._on_stop)
         self.create_service(Trigger, '~/train', self._on_train,
                             callback_group=ReentrantCallbackGroup())
-        self.timer = self.create_timer(1.0 / p['rate'], self._tick)
+        self._event_driven = p['trigger'] == 'latent_state'
+        self._dt = 1.0 / p['rate']
+        self._closed_loop = bool(p['closed_loop'])
+        self._max_variance = float(p['max_variance'])
+        self._relative = bool(p['variance_relative'])
+        self._out = JointState()  # reused: every callback runs on one executor thread
+        if self._event_driven:
+            # steps run in _on_latent_state; a slow timer only ends a run whose
+            # latent_state stream stopped (timeout)
+            self.timer = self.create_timer(0.1, self._check_timeout)
+        else:
+            self.timer = self.create_timer(self._dt, self._tick)
         self._load_model()
         if p['mode'] == 'td0':
             self._load_value_function()
@@ -341,6 +361,7 @@ class PolicyNode(Node):
         self.model, self.joint_map, self.model_stamp = model, JointMap(names), stamp
         self.prior_variance = prior_variance(model)
         self.latent_map = JointMap(latent_names(q))
+        self._out.name = list(self.latent_map.names)
         self.model_error = None
         self.get_logger().info(f'loaded model {path} (N={model.latent_.shape[0]}, Q={q})')
         return True
@@ -429,6 +450,8 @@ class PolicyNode(Node):
             self.health.reject('latent_state', exc.reason, exc.detail)
             return
         self.latest = (z, msg.header.stamp, time.monotonic())
+        if self._event_driven and self.run is not None:
+            self._tick()
 
     def _on_goal(self, msg):
         if self.model is None:
@@ -479,22 +502,28 @@ class PolicyNode(Node):
             out['distance'] = float(run['distance'])
         return out
 
+    def _check_timeout(self):
+        run = self.run
+        if run is not None and time.monotonic() - run['t0'] > run['timeout']:
+            run['reached'] = bool(run.get('within', False))
+            self._finish('timeout')
+
     def _tick(self):
         run = self.run
         if run is None:
             return
         run['ticks'] += 1
-        dt = 1.0 / self.params['rate']
+        dt = self._dt
         z_meas, stamp, _ = self.latest
         if run['mode'] == 'dmp':
             dmp = run['dmp']
-            z_cmd = dmp.step(dt, y=z_meas if self.params['closed_loop'] else None)
+            z_cmd = dmp.step(dt, y=z_meas if self._closed_loop else None)
             run['last'] = z_cmd
             dist = float(np.linalg.norm(z_meas - run['goal']))
             run['distance'] = dist
             done = dmp.time * dmp.tau >= dmp.duration_ and dist <= self.params['goal_tolerance']
         else:
-            z_from = z_meas if self.params['closed_loop'] else run['last']
+            z_from = z_meas if self._closed_loop else run['last']
             z_cmd = self.controller.next_point(z_from)
             y, _ = self.model.decode(z_from)
             task = run['task']
@@ -511,18 +540,17 @@ class PolicyNode(Node):
             self._finish('timeout')
             return
         var = float(self.model.decode(z_cmd)[1][0])
-        if self.params['variance_relative']:
+        if self._relative:
             var /= self.prior_variance
-        if var > self.params['max_variance']:
+        if var > self._max_variance:
             run['rejected'] += 1
             self.health.count('variance_rejections')
             self.health.reject('latent_command', 'variance',
-                               f'predictive variance {var:.3g} > {self.params["max_variance"]}')
+                               f'predictive variance {var:.3g} > {self._max_variance}')
             return
-        out = JointState()
+        out = self._out
         out.header.stamp = stamp
-        out.name = self.latent_map.names
-        out.position = z_cmd.tolist()
+        out.position = float_array(z_cmd)
         self.command_pub.publish(out)
         if run['mode'] == 'td0':
             run['last'] = z_cmd
