@@ -719,6 +719,9 @@ class GPLVM:
         Number of duplicate data rows found (their initial latent points are jittered).
     init_scores_ : dict
         For ``init='best'``: total log-likelihood reached from each initialisation.
+    metadata_ : dict
+        User metadata (empty by default; set by ``save(path, metadata=...)`` and
+        restored by ``load``), e.g. ``{'joint_names': [...]}``.
 
     """
 
@@ -811,6 +814,7 @@ class GPLVM:
         if not self.min_noise > 0:
             raise ValueError(f'min_noise must be positive, got {min_noise}')
         self.encoder_options = {k: dict(v) for k, v in (encoder_options or {}).items()}
+        self.metadata_ = {}
         self._fitted = False
 
     # ------------------------------------------------------------------ settings
@@ -964,6 +968,36 @@ class GPLVM:
                                        f'array {Z.shape}')
                 Z0 = Z
         return Z0
+
+    def _initial_point(self, init, Yn, sequences):
+        """
+        Return the initial latent points and latent parameters of a fit.
+
+        Builds the latent priors (``_priors``), projects computed initialisations
+        onto them (:meth:`_project_initial`), jitters duplicates
+        (``n_duplicates_``) and builds the back-constraint parametrisation
+        (``_param``, ``_n_latent_params``).
+
+        Returns
+        -------
+        Z0 : array (N, Q)
+        lat0 : array (n_latent_params,)
+
+        """
+        Z0 = self._initial_latent(init, Yn, sequences)
+        self._priors = self._build_priors(Yn, sequences)
+        if isinstance(init, str):
+            Z0 = self._project_initial(Z0, self._priors)
+        Z0, self.n_duplicates_ = self._jitter_duplicates(Yn, Z0)
+        self._param = self._build_parametrisation(Yn)
+        if self._param is None:
+            lat0 = Z0.ravel()
+        else:
+            lat0 = np.asarray(self._param.initial_params(Z0), dtype=float).ravel()
+            if lat0.shape != (int(self._param.n_params),):
+                raise RuntimeError('back-constraint initial_params has the wrong size')
+        self._n_latent_params = lat0.size
+        return Z0, lat0
 
     def _build_parametrisation(self, Yn):
         if not self.back_constraints:
@@ -1134,19 +1168,7 @@ class GPLVM:
         self._Yeff = effective_outputs(Yn)
         init = self.init
         self.init_used_ = init if isinstance(init, str) else 'array'
-        Z0 = self._initial_latent(init, Yn, sequences)
-        self._priors = self._build_priors(Yn, sequences)
-        if isinstance(init, str):
-            Z0 = self._project_initial(Z0, self._priors)
-        Z0, self.n_duplicates_ = self._jitter_duplicates(Yn, Z0)
-        self._param = self._build_parametrisation(Yn)
-        if self._param is None:
-            lat0 = Z0.ravel()
-        else:
-            lat0 = np.asarray(self._param.initial_params(Z0), dtype=float).ravel()
-            if lat0.shape != (int(self._param.n_params),):
-                raise RuntimeError('back-constraint initial_params has the wrong size')
-        self._n_latent_params = lat0.size
+        Z0, lat0 = self._initial_point(init, Yn, sequences)
         self._theta0 = self.kernel.to_log()
         self._free = self._free_mask()
         self._floor = np.zeros(4)
@@ -1418,9 +1440,13 @@ class GPLVM:
         return self.encoder(method).encode(Yn)
 
     # ------------------------------------------------------------------ persistence
-    def _state(self):
+    _FILE_KIND = FORMAT_KIND
+    _FILE_LABEL = 'GPLVM'
+
+    def _state_common(self):
+        """Header and arrays shared by the exact and the sparse model files."""
         header = {
-            'class': 'GPLVM',
+            'class': type(self).__name__,
             'settings': self.settings(),
             'kernel': self.kernel_.as_dict(),
             'fit': {'n_iter': self.n_iter_, 'n_fev': self.n_fev_,
@@ -1431,10 +1457,10 @@ class GPLVM:
                     'init_scores': getattr(self, 'init_scores_', None)},
             'has_sequences': self.sequences_ is not None,
             'encoders': {},
+            'metadata': getattr(self, 'metadata_', {}),
         }
         arrays = {'latent': self.latent_, 'Yn': self._Yn, 'mean': self.mean_,
-                  'scale': self.scale_, 'Kinv': self._Kinv, 'alpha': self._alpha,
-                  'latent_params': self._latent_params}
+                  'scale': self.scale_, 'latent_params': self._latent_params}
         if self.sequences_ is not None:
             arrays['sequences'] = np.asarray(self.sequences_, dtype=np.int64)
         for name, enc in self._encoders.items():
@@ -1446,81 +1472,126 @@ class GPLVM:
                 arrays[f'encoder.{name}.{key}'] = value
         return header, arrays
 
-    def save(self, path):
+    def _state(self):
+        header, arrays = self._state_common()
+        arrays.update({'Kinv': self._Kinv, 'alpha': self._alpha})
+        return header, arrays
+
+    def save(self, path, metadata=None):
         """
         Write the fitted model (and every encoder built so far) to ``path``.
 
         The format is :mod:`latent_control.model_file` kind ``'gplvm'`` (version 1):
         header keys ``class``, ``settings``, ``kernel``, ``fit``, ``has_sequences``,
-        ``encoders``; arrays ``latent`` (N, Q), ``Yn`` (N, D), ``mean``/``scale`` (D,),
-        ``Kinv`` (N, N), ``alpha`` (N, D), ``latent_params``, optional ``sequences``
-        (N,) and ``encoder.<method>.<name>`` for built encoders.
+        ``encoders``, ``metadata``; arrays ``latent`` (N, Q), ``Yn`` (N, D),
+        ``mean``/``scale`` (D,), ``Kinv`` (N, N), ``alpha`` (N, D),
+        ``latent_params``, optional ``sequences`` (N,) and
+        ``encoder.<method>.<name>`` for built encoders.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            Target file (written atomically, exactly there).
+        metadata : dict, optional
+            User metadata stored with the model, a JSON-serialisable dict with string
+            keys (e.g. ``{'joint_names': [...]}``); it becomes ``metadata_`` (also
+            after :meth:`load`). Default: keep the current ``metadata_`` (empty
+            unless set by an earlier save or load).
+
         """
         self._check_fitted()
+        if metadata is not None:
+            self.metadata_ = model_file.check_metadata(metadata)
         header, arrays = self._state()
-        model_file.save_arrays(path, FORMAT_KIND, header, arrays)
+        model_file.save_arrays(path, self._FILE_KIND, header, arrays)
 
     @classmethod
     def load(cls, path):
         """Load a model written by :meth:`save` (raises ``ModelFileError`` if invalid)."""
-        header, arrays = model_file.load_arrays(path, FORMAT_KIND)
+        header, arrays = model_file.load_arrays(path, cls._FILE_KIND)
         try:
             return cls._from_state(header, arrays)
         except (KeyError, TypeError, ValueError) as exc:
             if isinstance(exc, model_file.ModelFileError):
                 raise
-            raise model_file.ModelFileError(f'{path}: inconsistent GPLVM model file: '
-                                            f'{exc!r}') from exc
+            raise model_file.ModelFileError(f'{path}: inconsistent {cls._FILE_LABEL} model '
+                                            f'file: {exc!r}') from exc
 
-    @classmethod
-    def _from_state(cls, header, arrays):
+    @staticmethod
+    def _settings_from_header(header):
+        """Return (init, constructor settings without ``init``) of a file header."""
         s = dict(header['settings'])
         init = s.pop('init')
         if s.get('inv_lengthscale_prior') is not None:
             s['inv_lengthscale_prior'] = tuple(s['inv_lengthscale_prior'])
         s['best_inits'] = tuple(s['best_inits'])
-        model = cls(init=init if init != 'array' else np.zeros((1, 1)), **s)
         if init == 'array':
-            model.init = None
+            s['init'] = np.zeros((1, 1))
+        else:
+            s['init'] = init
+        return init, s
+
+    def _restore_common(self, init, header, arrays):
+        """Set the data, fit record and metadata of a model rebuilt from a file."""
+        if init == 'array':
+            self.init = None
         Z = np.asarray(arrays['latent'], dtype=float)
         Yn = np.asarray(arrays['Yn'], dtype=float)
         N, Q = Z.shape
-        if Q != model.latent_dim or Yn.shape[0] != N:
+        D = Yn.shape[1]
+        if Q != self.latent_dim or Yn.shape[0] != N:
             raise ValueError('latent/Yn shapes do not match the settings')
-        model.latent_ = Z
-        model._Yn = Yn
-        model._Yeff = effective_outputs(Yn)
-        model.mean_ = np.asarray(arrays['mean'], dtype=float)
-        model.scale_ = np.asarray(arrays['scale'], dtype=float)
-        model.sequences_ = arrays.get('sequences')
-        model.kernel_ = KernelParams(**header['kernel'])
+        self.latent_ = Z
+        self._Yn = Yn
+        self.mean_ = np.asarray(arrays['mean'], dtype=float)
+        self.scale_ = np.asarray(arrays['scale'], dtype=float)
+        if self.mean_.shape != (D,) or self.scale_.shape != (D,):
+            raise ValueError('mean/scale shapes do not match the data')
+        self.sequences_ = arrays.get('sequences')
+        self.kernel_ = KernelParams(**header['kernel'])
         fit = header['fit']
-        model.n_iter_ = int(fit['n_iter'])
-        model.n_fev_ = int(fit['n_fev'])
-        model.converged_ = bool(fit['converged'])
-        model.message_ = str(fit['message'])
-        model.jitter_ = float(fit['jitter'])
-        model.n_duplicates_ = int(fit['n_duplicates'])
-        model.init_used_ = fit['init_used']
+        self.n_iter_ = int(fit['n_iter'])
+        self.n_fev_ = int(fit['n_fev'])
+        self.converged_ = bool(fit['converged'])
+        self.message_ = str(fit['message'])
+        self.jitter_ = float(fit.get('jitter', 0.0))
+        self.n_duplicates_ = int(fit['n_duplicates'])
+        self.init_used_ = fit['init_used']
         if fit.get('init_scores') is not None:
-            model.init_scores_ = fit['init_scores']
-        model._nll = float(fit['nll'])
-        model._prior_value = float(fit['prior'])
-        model._latent_params = np.asarray(arrays['latent_params'], dtype=float)
-        model._param = model._build_parametrisation(Yn)
-        model._priors = None
-        Kinv = np.asarray(arrays['Kinv'], dtype=float)
-        alpha = np.asarray(arrays['alpha'], dtype=float)
-        if Kinv.shape != (N, N) or alpha.shape != Yn.shape:
-            raise ValueError('Kinv/alpha shapes do not match the data')
-        model._set_prediction_state(Kinv, alpha)
-        model._encoders = {}
-        model._fitted = True
+            self.init_scores_ = fit['init_scores']
+        self._nll = float(fit['nll'])
+        self._prior_value = float(fit['prior'])
+        self._latent_params = np.asarray(arrays['latent_params'], dtype=float)
+        self._param = self._build_parametrisation(Yn)
+        self._priors = None
+        self.metadata_ = model_file.check_metadata(header.get('metadata') or {})
+        self._encoders = {}
+        self._fitted = True
+
+    def _restore_encoders(self, header, arrays, build=None):
+        """Rebuild the saved encoders (``build(name, h, a)`` may return one or None)."""
         from latent_control import encoders
         for name, h in header.get('encoders', {}).items():
             prefix = f'encoder.{name}.'
             a = {k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)}
-            model._encoders[name] = encoders.encoder_from_state(name, model, h, a)
+            enc = build(name, h, a) if build is not None else None
+            if enc is None:
+                enc = encoders.encoder_from_state(name, self, h, a)
+            self._encoders[name] = enc
+
+    @classmethod
+    def _from_state(cls, header, arrays):
+        init, s = cls._settings_from_header(header)
+        model = cls(**s)
+        model._restore_common(init, header, arrays)
+        model._Yeff = effective_outputs(model._Yn)
+        N, D = model._Yn.shape
+        Kinv = np.asarray(arrays['Kinv'], dtype=float)
+        alpha = np.asarray(arrays['alpha'], dtype=float)
+        if Kinv.shape != (N, N) or alpha.shape != (N, D):
+            raise ValueError('Kinv/alpha shapes do not match the data')
+        model._set_prediction_state(Kinv, alpha)
+        model._restore_encoders(header, arrays)
         return model
 
 

@@ -32,6 +32,10 @@ API
 - ``load_arrays(path, kind=None) -> (header, arrays)``: read it (``kind`` checked
   when given); ``arrays`` is a dict of numpy arrays.
 - ``read_kind(path) -> str``: the kind of a valid file.
+- ``check_metadata(metadata) -> dict``: validate user metadata (a JSON-serialisable
+  dict with string keys) and return a deep copy. The GPLVM files store it under
+  the header key ``metadata`` (``model.save(path, metadata={'joint_names': [...]})``,
+  read back as ``model.metadata_``).
 """
 
 import datetime
@@ -43,7 +47,8 @@ import zipfile
 
 import numpy as np
 
-__all__ = ['ModelFileError', 'save_arrays', 'load_arrays', 'read_kind', 'FORMAT', 'VERSION']
+__all__ = ['ModelFileError', 'save_arrays', 'load_arrays', 'read_kind', 'check_metadata',
+           'FORMAT', 'VERSION']
 
 FORMAT = 'latent_control.model_file'
 VERSION = 1
@@ -67,6 +72,33 @@ def _check_arrays(arrays):
                              f'string arrays can be stored')
         out[name] = a
     return out
+
+
+def check_metadata(metadata):
+    """
+    Validate user metadata and return a deep copy.
+
+    Parameters
+    ----------
+    metadata : dict
+        String keys; values of JSON types (dict, list, str, int, float, bool, None;
+        tuples become lists), e.g. ``{'joint_names': ['j1', 'j2']}``.
+
+    Returns
+    -------
+    dict
+        The metadata after a JSON round trip (what a saved file gives back).
+
+    """
+    if not isinstance(metadata, dict):
+        raise ValueError(f'metadata must be a dict, got {type(metadata).__name__}')
+    for key in metadata:
+        if not isinstance(key, str):
+            raise ValueError(f'metadata keys must be strings, got {key!r}')
+    try:
+        return json.loads(json.dumps(metadata, allow_nan=True))
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f'metadata must be JSON-serialisable: {exc}') from exc
 
 
 def save_arrays(path, kind, header, arrays):

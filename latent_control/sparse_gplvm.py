@@ -37,15 +37,13 @@ Estimator
 import numbers
 import time
 
+from latent_control.gplvm import _inv_lengthscale_prior, GPLVM
+from latent_control.kernels import cross_kernel, KernelParams, se
 import numpy as np
 from scipy.linalg import cholesky, LinAlgError, solve_triangular
 from scipy.linalg.lapack import dpotrf, dtrtri
 from scipy.optimize import minimize
 from scipy.spatial import cKDTree
-
-from latent_control import model_file
-from latent_control.gplvm import _inv_lengthscale_prior, GPLVM
-from latent_control.kernels import cross_kernel, KernelParams, se
 
 __all__ = [
     'SparseGPLVM', 'SparsePosterior', 'sparse_bound', 'sparse_posterior', 'kmeans_inducing',
@@ -814,20 +812,10 @@ class SparseGPLVM(GPLVM):
         self._YYT = None
         init = self.init
         self.init_used_ = init if isinstance(init, str) else 'array'
-        Z0 = self._initial_latent(init, Yn, sequences)
-        Z0, self.n_duplicates_ = self._jitter_duplicates(Yn, Z0)
-        self._priors = self._build_priors(Yn, sequences)
-        self._param = self._build_parametrisation(Yn)
-        if self._param is None:
-            lat0 = Z0.ravel()
-        else:
-            lat0 = np.asarray(self._param.initial_params(Z0), dtype=float).ravel()
-            if lat0.shape != (int(self._param.n_params),):
-                raise RuntimeError('back-constraint initial_params has the wrong size')
+        Z0, lat0 = self._initial_point(init, Yn, sequences)
         U0 = self._initial_inducing(Z0)
         self._U0 = U0
         self._ws = BoundWorkspace(Yn, U0.shape[0], self.latent_dim)
-        self._n_latent_params = lat0.size
         self._n_u_params = U0.size if self.optimise_inducing else 0
         self._theta0 = self.kernel.to_log()
         self._free = self._free_mask()
@@ -1034,124 +1022,60 @@ class SparseGPLVM(GPLVM):
         return enc
 
     # ------------------------------------------------------------------ persistence
+    _FILE_KIND = FORMAT_KIND
+    _FILE_LABEL = 'sparse GPLVM'
+
     def _state(self):
-        header = {
-            'class': 'SparseGPLVM',
-            'settings': self.settings(),
-            'kernel': self.kernel_.as_dict(),
-            'fit': {'n_iter': self.n_iter_, 'n_fev': self.n_fev_,
-                    'converged': self.converged_, 'message': self.message_,
-                    'n_duplicates': self.n_duplicates_, 'init_used': self.init_used_,
-                    'nll': self._nll, 'prior': self._prior_value,
-                    'init_scores': getattr(self, 'init_scores_', None)},
-            'has_sequences': self.sequences_ is not None,
-            'encoders': {},
-        }
-        arrays = {'latent': self.latent_, 'inducing': self.inducing_, 'Yn': self._Yn,
-                  'mean': self.mean_, 'scale': self.scale_, 'alpha': self._alpha,
-                  'C': self._C, 'latent_params': self._latent_params}
-        if self.sequences_ is not None:
-            arrays['sequences'] = np.asarray(self.sequences_, dtype=np.int64)
-        for name, enc in self._encoders.items():
-            if name == 'bc':
-                continue
-            h, a = enc.state()
-            header['encoders'][name] = h
-            for key, value in a.items():
-                arrays[f'encoder.{name}.{key}'] = value
+        header, arrays = self._state_common()
+        arrays.update({'inducing': self.inducing_, 'alpha': self._alpha, 'C': self._C})
         return header, arrays
 
-    def save(self, path):
+    def save(self, path, metadata=None):
         """
         Write the fitted model (and every encoder built so far) to ``path``.
 
         :mod:`latent_control.model_file` kind ``'sparse_gplvm'`` (version 1): header
         keys ``class``, ``settings``, ``kernel``, ``fit``, ``has_sequences``,
-        ``encoders``; arrays ``latent`` (N, Q), ``inducing`` (M, Q), ``Yn`` (N, D),
-        ``mean``/``scale`` (D,), ``alpha`` (M, D), ``C`` (M, M), ``latent_params``,
-        optional ``sequences`` (N,) and ``encoder.<method>.<name>``. No N x N array.
+        ``encoders``, ``metadata``; arrays ``latent`` (N, Q), ``inducing`` (M, Q),
+        ``Yn`` (N, D), ``mean``/``scale`` (D,), ``alpha`` (M, D), ``C`` (M, M),
+        ``latent_params``, optional ``sequences`` (N,) and ``encoder.<method>.<name>``.
+        No N x N array. ``metadata`` (a JSON-serialisable dict, e.g.
+        ``{'joint_names': [...]}``) is stored and becomes ``metadata_``, as in
+        :meth:`latent_control.gplvm.GPLVM.save`.
         """
-        self._check_fitted()
-        header, arrays = self._state()
-        model_file.save_arrays(path, FORMAT_KIND, header, arrays)
-
-    @classmethod
-    def load(cls, path):
-        """Load a model written by :meth:`save` (raises ``ModelFileError`` if invalid)."""
-        header, arrays = model_file.load_arrays(path, FORMAT_KIND)
-        try:
-            return cls._from_state(header, arrays)
-        except (KeyError, TypeError, ValueError) as exc:
-            if isinstance(exc, model_file.ModelFileError):
-                raise
-            raise model_file.ModelFileError(f'{path}: inconsistent sparse GPLVM model file: '
-                                            f'{exc!r}') from exc
+        super().save(path, metadata)
 
     @classmethod
     def _from_state(cls, header, arrays):
-        s = dict(header['settings'])
-        init = s.pop('init')
+        init, s = cls._settings_from_header(header)
         inducing = s.pop('inducing')
-        if s.get('inv_lengthscale_prior') is not None:
-            s['inv_lengthscale_prior'] = tuple(s['inv_lengthscale_prior'])
-        s['best_inits'] = tuple(s['best_inits'])
         U = np.asarray(arrays['inducing'], dtype=float)
-        model = cls(init=init if init != 'array' else np.zeros((1, 1)),
-                    inducing=inducing if inducing != 'array' else U, **s)
-        if init == 'array':
-            model.init = None
-        Z = np.asarray(arrays['latent'], dtype=float)
-        Yn = np.asarray(arrays['Yn'], dtype=float)
-        N, Q = Z.shape
-        D = Yn.shape[1]
-        if Q != model.latent_dim or Yn.shape[0] != N or U.ndim != 2 or U.shape[1] != Q:
+        model = cls(inducing=inducing if inducing != 'array' else U, **s)
+        model._restore_common(init, header, arrays)
+        Q = model.latent_dim
+        D = model._Yn.shape[1]
+        if U.ndim != 2 or U.shape[1] != Q:
             raise ValueError('latent/inducing/Yn shapes do not match the settings')
         M = U.shape[0]
         alpha = np.asarray(arrays['alpha'], dtype=float)
         C = np.asarray(arrays['C'], dtype=float)
         if alpha.shape != (M, D) or C.shape != (M, M):
             raise ValueError('alpha/C shapes do not match the inducing inputs')
-        model.latent_ = Z
         model.inducing_ = U
-        model._Yn = Yn
         model._YYT = None
-        model.mean_ = np.asarray(arrays['mean'], dtype=float)
-        model.scale_ = np.asarray(arrays['scale'], dtype=float)
-        if model.mean_.shape != (D,) or model.scale_.shape != (D,):
-            raise ValueError('mean/scale shapes do not match the data')
-        model.sequences_ = arrays.get('sequences')
-        model.kernel_ = KernelParams(**header['kernel'])
-        fit = header['fit']
-        model.n_iter_ = int(fit['n_iter'])
-        model.n_fev_ = int(fit['n_fev'])
-        model.converged_ = bool(fit['converged'])
-        model.message_ = str(fit['message'])
         model.jitter_ = model.jitter
-        model.n_duplicates_ = int(fit['n_duplicates'])
-        model.init_used_ = fit['init_used']
-        if fit.get('init_scores') is not None:
-            model.init_scores_ = fit['init_scores']
-        model._nll = float(fit['nll'])
-        model._prior_value = float(fit['prior'])
-        model._latent_params = np.asarray(arrays['latent_params'], dtype=float)
-        model._param = model._build_parametrisation(Yn)
-        model._priors = None
         model.posterior_ = SparsePosterior(U, model.kernel_, alpha, C)
         model._set_sparse_state()
-        model._encoders = {}
-        model._fitted = True
-        from latent_control import encoders
-        for name, h in header.get('encoders', {}).items():
-            prefix = f'encoder.{name}.'
-            a = {k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)}
-            if h.get('type') == 'SparseMLEncoder':
-                enc = model._ml_encoder(
-                    use_gp_start=h.get('gp_start', True), max_iter=h['max_iter'],
-                    tol=h['tol'], n_starts=h['n_starts'], retry_starts=h['retry_starts'],
-                    retry_tol=h['retry_tol'], grid_starts=h['grid_starts'])
-            else:
-                enc = encoders.encoder_from_state(name, model, h, a)
-            model._encoders[name] = enc
+
+        def build(name, h, a):
+            if h.get('type') != 'SparseMLEncoder':
+                return None
+            return model._ml_encoder(
+                use_gp_start=h.get('gp_start', True), max_iter=h['max_iter'],
+                tol=h['tol'], n_starts=h['n_starts'], retry_starts=h['retry_starts'],
+                retry_tol=h['retry_tol'], grid_starts=h['grid_starts'])
+
+        model._restore_encoders(header, arrays, build)
         return model
 
 

@@ -110,3 +110,42 @@ def test_refuses_pickles_and_bad_names(tmp_path):
     with pytest.raises(ValueError, match='JSON'):
         save_arrays(tmp_path / 'o', 'k', {'x': object()}, {})
     assert not (tmp_path / 'o').exists()
+
+
+def test_check_metadata():
+    from latent_control.model_file import check_metadata
+    meta = {'joint_names': ('a', 'b'), 'rate': 50.0, 'nested': {'k': [1, None, True]}}
+    out = check_metadata(meta)
+    assert out == {'joint_names': ['a', 'b'], 'rate': 50.0, 'nested': {'k': [1, None, True]}}
+    out['nested']['k'].append(2)
+    assert meta['nested']['k'] == [1, None, True]          # a copy
+    for bad in ([1, 2], 'names', {1: 'a'}, {'a': np.zeros(2)}, {'a': object()}):
+        with pytest.raises(ValueError, match='metadata'):
+            check_metadata(bad)
+
+
+@pytest.mark.parametrize('sparse', [False, True])
+def test_model_metadata_round_trip(tmp_path, sparse):
+    from latent_control.gplvm import load_model, make_model
+    rng = np.random.default_rng(0)
+    t = np.linspace(0, 3, 30)
+    Y = np.column_stack([np.sin(t), np.cos(t), t, t ** 2]) + 0.01 * rng.standard_normal((30, 4))
+    opts = {'sparse': {'n_inducing': 8}} if sparse else {}
+    model = make_model(2, seed=0, **opts).fit(Y, max_iter=20)
+    assert model.metadata_ == {}
+    path = tmp_path / 'm.npz'
+    model.save(path)
+    assert load_model(path).metadata_ == {}
+    names = ['j1', 'j2', 'j3', 'j4']
+    model.save(path, metadata={'joint_names': names, 'task': 'demo'})
+    assert model.metadata_ == {'joint_names': names, 'task': 'demo'}
+    loaded = load_model(path)
+    assert type(loaded) is type(model)
+    assert loaded.metadata_ == {'joint_names': names, 'task': 'demo'}
+    np.testing.assert_array_equal(loaded.decode(model.latent_[:3])[0],
+                                  model.decode(model.latent_[:3])[0])
+    loaded.save(tmp_path / 'again.npz')                   # kept by a plain re-save
+    assert load_model(tmp_path / 'again.npz').metadata_['joint_names'] == names
+    with pytest.raises(ValueError, match='metadata'):
+        model.save(tmp_path / 'bad.npz', metadata={'x': {1, 2}})
+    assert not (tmp_path / 'bad.npz').exists()

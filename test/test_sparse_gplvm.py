@@ -1,14 +1,13 @@
 """Tests of the sparse GPLVM: bound, gradients, exactness at U = Z, fitting, encoders, I/O."""
 
-import numpy as np
-import pytest
-
 from latent_control.gplvm import gp_neg_log_likelihood, GPLVM, load_model
 from latent_control.kernels import cross_kernel, kernel_matrix, KernelParams
 from latent_control.model_file import ModelFileError
 from latent_control.sparse_gplvm import (
     BoundWorkspace, kmeans_inducing, make_gplvm, SPARSE_ABOVE, sparse_bound, sparse_posterior,
     SparseGPLVM)
+import numpy as np
+import pytest
 
 PARAMS = KernelParams(1.3, 0.8, 0.2, 0.05)
 
@@ -365,3 +364,19 @@ def test_make_gplvm_dispatch():
     assert isinstance(big, SparseGPLVM) and big.n_inducing == 100
     assert make_gplvm(2, sparse={'n_inducing': 30}).n_inducing == 30
     assert type(make_gplvm(2, n_points=10 ** 6, sparse=False)) is GPLVM
+
+
+def test_fit_projects_initial_points_onto_template_prior():
+    """As GPLVM.fit: computed initial points go through the latent priors' project()."""
+    from latent_control.template_prior import TemplatePrior
+    rng = np.random.default_rng(0)
+    t = np.tile(np.linspace(0, 1, 10), 4)
+    seq = np.repeat(np.arange(4), 10)
+    Y = np.column_stack([np.sin(3 * t) + 0.1 * seq, np.cos(3 * t), t, 0.2 * seq])
+    Y += 0.01 * rng.standard_normal(Y.shape)
+    sparse = SparseGPLVM(2, init='random', seed=0, n_inducing=6,
+                         template_prior=True).fit(Y, seq, max_iter=0)
+    exact = GPLVM(2, init='random', seed=0, template_prior=True).fit(Y, seq, max_iter=0)
+    np.testing.assert_allclose(sparse.latent_, exact.latent_, atol=1e-12)
+    Z = sparse.latent_
+    np.testing.assert_allclose(TemplatePrior(seq, 2).project(Z), Z, atol=1e-9)
