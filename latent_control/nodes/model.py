@@ -54,9 +54,10 @@ Parameters
 ``template_prior`` (false; sequences are resampled to ``sequence_length`` postures
 first, 0 = their median length), ``sparse`` (``auto``: the sparse GPLVM of
 :mod:`latent_control.sparse_gplvm` above ``SPARSE_ABOVE`` = 2,000 postures, the full
-one up to it; ``true`` / ``false`` force it) with ``n_inducing`` (100), ``warm_start`` (true: a data set
-that grew is fitted from the current model's latent points for the postures it
-already had and the encoder's points for the new ones; false: from ``init``),
+one up to it; ``true`` / ``false`` force it) with ``n_inducing`` (100),
+``warm_start`` (true: a data set that grew is fitted from the current model's latent
+points for the postures it already had and the encoder's points for the new ones;
+false: from ``init``),
 ``encoder`` (``gp`` | ``ml`` | ``gp+ml`` | ``ll``), ``max_variance`` (0.5) and
 ``variance_relative`` (true): the gate compares ``max_variance`` with the predictive
 variance divided by the prior variance ``k(z, z)`` (signal variance + bias: 0 on the
