@@ -30,7 +30,6 @@ import json
 import os
 from pathlib import Path
 import pstats
-import signal
 import subprocess
 import sys
 import tempfile
@@ -40,24 +39,9 @@ import time
 for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
     os.environ.setdefault(_var, '1')
 
+from latent_control.waiting import wait_until  # noqa: E402
 import numpy as np  # noqa: E402
-
-
-def cpu_seconds(pid):
-    """Return user + system CPU seconds of a process."""
-    with open(f'/proc/{pid}/stat') as handle:
-        fields = handle.read().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
-
-
-def percentiles(values):
-    """Return p50 / p99 / max (ms) of latencies in seconds."""
-    if not values:
-        return {'p50_ms': None, 'p99_ms': None, 'max_ms': None, 'n': 0}
-    a = np.asarray(values) * 1e3
-    return {'p50_ms': round(float(np.percentile(a, 50)), 3),
-            'p99_ms': round(float(np.percentile(a, 99)), 3),
-            'max_ms': round(float(a.max()), 3), 'n': int(a.size)}
+from ros_bench import client, cpu_seconds, Graph, percentiles, stamp_ns  # noqa: E402
 
 
 def fit_model(path, kind):
@@ -79,96 +63,6 @@ def fit_model(path, kind):
     return demos
 
 
-class Graph:
-    """Node processes from console scripts in one leased domain, stopped at exit."""
-
-    def __init__(self, workdir, profile_dir=None):
-        from latent_control.demo import child_environment
-        from latent_control.ros_domains import acquire_domain_id
-        self.lease = acquire_domain_id()
-        self.env = child_environment(self.lease.domain_id)
-        for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE',
-                    'FASTRTPS_DEFAULT_PROFILES_FILE'):
-            if key in self.env:
-                os.environ[key] = self.env[key]
-        self.workdir = Path(workdir)
-        self.profile_dir = profile_dir
-        self.procs = {}
-
-    def start(self, exe, params, profile=False):
-        """Start ``exe`` with ROS parameters (optionally under cProfile)."""
-        path = str(Path(sys.executable).parent / exe)
-        args = [path]
-        if profile and self.profile_dir is not None:
-            args = [sys.executable, '-m', 'cProfile', '-o',
-                    str(Path(self.profile_dir) / f'{exe}.prof'), path]
-        args.append('--ros-args')
-        for key, value in params.items():
-            args += ['-p', f'{key}:={json.dumps(value)}']
-        log = open(self.workdir / f'{exe}.log', 'wb')
-        proc = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=self.env,
-                                start_new_session=True)
-        self.procs[exe] = proc
-        return proc
-
-    def stop(self):
-        """SIGINT every process (SIGKILL after 10 s)."""
-        for proc in self.procs.values():
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGINT)
-        for proc in self.procs.values():
-            try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait()
-        self.procs.clear()
-
-
-class Probe:
-    """An rclpy node in a private context, spun by a background thread."""
-
-    def __init__(self, domain_id):
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node('bench_loop_probe', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self):
-        while not self._stop.is_set() and self.context.ok():
-            try:
-                self.executor.spin_once(timeout_sec=0.05)
-            except Exception:  # noqa: B902 - shutdown race
-                break
-
-    def trigger(self, service, timeout=30.0):
-        """Call a Trigger service; return (success, message)."""
-        from std_srvs.srv import Trigger
-        client = self.node.create_client(Trigger, service)
-        if not client.wait_for_service(timeout_sec=20):
-            raise RuntimeError(f'{service} not available')
-        done = threading.Event()
-        future = client.call_async(Trigger.Request())
-        future.add_done_callback(lambda _f: done.set())
-        if not done.wait(timeout):
-            raise RuntimeError(f'{service} did not answer')
-        return future.result().success, future.result().message
-
-    def shutdown(self):
-        """Stop spinning and shut the context down."""
-        self._stop.set()
-        self._thread.join(timeout=5)
-        self.executor.shutdown(timeout_sec=1)
-        self.node.destroy_node()
-        self.context.try_shutdown()
-
-
 def count_topics(domain_id, seconds, delay):
     """
     Count joint_states and latent_command messages in this (child) process.
@@ -178,7 +72,7 @@ def count_topics(domain_id, seconds, delay):
     """
     from latent_control.nodes.messages import COMMAND_QOS, JOINT_STATES_QOS
     from sensor_msgs.msg import JointState
-    probe = Probe(domain_id)
+    probe = client(domain_id, 'bench_loop_counter')
     counts = {'joint_states': 0, 'latent_command': 0}
 
     def counter(topic):
@@ -197,15 +91,6 @@ def count_topics(domain_id, seconds, delay):
     rates = {f'{k}_rate_hz': round((counts[k] - start[k]) / elapsed, 1) for k in counts}
     probe.shutdown()
     print(json.dumps(rates))
-
-
-def wait_for(predicate, timeout, what):
-    """Poll ``predicate`` until true or raise after ``timeout`` s."""
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            raise RuntimeError(f'timed out waiting for {what}')
-        time.sleep(0.01)
 
 
 def run_loop(work, rate, seconds, kind, profile_dir=None):
@@ -231,13 +116,13 @@ def run_loop(work, rate, seconds, kind, profile_dir=None):
                                'tau': 4.0 / max(seconds + 4.0, 1.0), 'goal_tolerance': 0.0,
                                'timeout': float(seconds) + 30.0, 'max_variance': 10.0},
                     profile=True)
-        probe = Probe(graph.lease.domain_id)
+        probe = client(graph.lease.domain_id, 'bench_loop_probe')
         lock = threading.Lock()
         lat, cmd_t = [], []
 
         def on_command(msg):
             now = probe.node.get_clock().now().nanoseconds
-            stamp = msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec
+            stamp = stamp_ns(msg)
             with lock:
                 lat.append((now - stamp) * 1e-9)
                 cmd_t.append(time.monotonic())
@@ -246,11 +131,11 @@ def run_loop(work, rate, seconds, kind, profile_dir=None):
         latent_seen = []
         sub = probe.node.create_subscription(JointState, 'latent_state',
                                              lambda m: latent_seen.append(1), 10)
-        wait_for(lambda: len(latent_seen) > 10, 60, 'latent_state from the model')
+        wait_until(lambda: len(latent_seen) > 10, 60, 'latent_state from the model')
         probe.node.destroy_subscription(sub)
         ok, message, deadline = False, '', time.monotonic() + 30
         while not ok and time.monotonic() < deadline:
-            ok, message = probe.trigger('/policy/start')
+            ok, message = probe.call_trigger('/policy/start')
             if not ok:
                 time.sleep(0.2)
         if not ok:
@@ -276,7 +161,7 @@ def run_loop(work, rate, seconds, kind, profile_dir=None):
         except (subprocess.TimeoutExpired, IndexError, ValueError):
             counter.kill()
             counted = {'joint_states_rate_hz': None, 'latent_command_rate_hz': None}
-        probe.trigger('/policy/stop')
+        probe.call_trigger('/policy/stop')
         lat_ms = np.asarray(lat_copy) * 1e3 if lat_copy else np.zeros(1)
         return {'model': kind, 'target_rate_hz': rate, 'duration_s': round(elapsed, 1),
                 'joint_states_rate_hz': counted['joint_states_rate_hz'],
@@ -290,7 +175,6 @@ def run_loop(work, rate, seconds, kind, profile_dir=None):
         if probe is not None:
             probe.shutdown()
         graph.stop()
-        graph.lease.release()
 
 
 def profile_handlers(work, kind, n_calls):

@@ -22,8 +22,6 @@ import argparse
 import json
 import os
 from pathlib import Path
-import signal
-import subprocess
 import sys
 import tempfile
 import threading
@@ -32,121 +30,10 @@ import time
 for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
     os.environ.setdefault(_var, '1')
 
+from latent_control.waiting import wait_until  # noqa: E402
 import numpy as np  # noqa: E402
-
-
-def _rss_kb(pid):
-    with open(f'/proc/{pid}/status') as handle:
-        for line in handle:
-            if line.startswith('VmRSS:'):
-                return int(line.split()[1])
-    return 0
-
-
-def _cpu_seconds(pid):
-    with open(f'/proc/{pid}/stat') as handle:
-        fields = handle.read().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
-
-
-def _percentiles(values):
-    if not values:
-        return {'p50_ms': None, 'p99_ms': None, 'max_ms': None}
-    a = np.asarray(values) * 1e3
-    return {'p50_ms': round(float(np.percentile(a, 50)), 3),
-            'p99_ms': round(float(np.percentile(a, 99)), 3), 'max_ms': round(float(a.max()), 3)}
-
-
-class Graph:
-    """Processes started from console scripts in one leased domain, stopped at exit."""
-
-    def __init__(self, workdir):
-        from latent_control.demo import child_environment
-        from latent_control.ros_domains import acquire_domain_id
-        self.lease = acquire_domain_id()
-        self.env = child_environment(self.lease.domain_id)
-        for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE',
-                    'FASTRTPS_DEFAULT_PROFILES_FILE'):
-            if key in self.env:
-                os.environ[key] = self.env[key]
-        self.workdir = Path(workdir)
-        self.procs = []
-
-    def start(self, exe, params):
-        path = Path(sys.executable).parent / exe
-        args = [str(path), '--ros-args']
-        for key, value in params.items():
-            args += ['-p', f'{key}:={json.dumps(value)}']
-        log = open(self.workdir / f'{exe}.log', 'wb')
-        proc = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=self.env,
-                                start_new_session=True)
-        self.procs.append(proc)
-        return proc
-
-    def stop(self):
-        for proc in self.procs:
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGINT)
-        for proc in self.procs:
-            try:
-                proc.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait()
-        self.procs.clear()
-
-
-class Client:
-    """An rclpy node in a private context, spun by a background thread."""
-
-    def __init__(self, domain_id):
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node('bench_nodes', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self):
-        while not self._stop.is_set() and self.context.ok():
-            try:
-                self.executor.spin_once(timeout_sec=0.05)
-            except Exception:  # noqa: B902 - shutdown race
-                break
-
-    def now_ns(self):
-        return self.node.get_clock().now().nanoseconds
-
-    def trigger(self, service, timeout=60.0):
-        from std_srvs.srv import Trigger
-        client = self.node.create_client(Trigger, service)
-        if not client.wait_for_service(timeout_sec=20):
-            raise RuntimeError(f'{service} not available')
-        done = threading.Event()
-        future = client.call_async(Trigger.Request())
-        future.add_done_callback(lambda _f: done.set())
-        if not done.wait(timeout):
-            raise RuntimeError(f'{service} did not answer')
-        return future.result().success, future.result().message
-
-    def shutdown(self):
-        self._stop.set()
-        self._thread.join(timeout=5)
-        self.executor.shutdown(timeout_sec=1)
-        self.node.destroy_node()
-        self.context.try_shutdown()
-
-
-def _wait(predicate, timeout, what):
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            raise RuntimeError(f'timed out waiting for {what}')
-        time.sleep(0.01)
+from ros_bench import client as make_client, cpu_seconds, Graph, percentiles, rss_kb, \
+    stamp_ns  # noqa: E402
 
 
 def _fit_model(path, task):
@@ -178,14 +65,14 @@ def bench_encoding(work, rate, duration):
     try:
         proc = graph.start('model', {'model_path': str(model_path),
                                      'dataset_path': str(work / 'none.npz')})
-        client = Client(graph.lease.domain_id)
+        client = make_client(graph.lease.domain_id, 'bench_nodes')
         latencies = []
         received = []
         lock = threading.Lock()
 
         def on_latent(msg):
             now = client.now_ns()
-            stamp = msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec
+            stamp = stamp_ns(msg)
             with lock:
                 latencies.append((now - stamp) * 1e-9)
                 received.append(stamp)
@@ -193,7 +80,7 @@ def bench_encoding(work, rate, duration):
         qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         client.node.create_subscription(JointState, 'latent_state', on_latent, qos)
         pub = client.node.create_publisher(JointState, 'joint_states', JOINT_STATES_QOS)
-        _wait(lambda: pub.get_subscription_count() >= 1, 30, 'the model subscription')
+        wait_until(lambda: pub.get_subscription_count() >= 1, 30, 'the model subscription')
         names = demos.joint_names
         Y = demos.Y
         msg = JointState()
@@ -220,8 +107,8 @@ def bench_encoding(work, rate, duration):
         with lock:
             latencies.clear()
             received.clear()
-        rss0 = _rss_kb(proc.pid)
-        cpu0 = _cpu_seconds(proc.pid)
+        rss0 = rss_kb(proc.pid)
+        cpu0 = cpu_seconds(proc.pid)
         period = 1.0 / rate
         sent = 0
         t0 = time.perf_counter()
@@ -239,15 +126,15 @@ def bench_encoding(work, rate, duration):
             next_t += period
         elapsed = time.perf_counter() - t0
         time.sleep(0.5)
-        cpu = _cpu_seconds(proc.pid) - cpu0
-        rss1 = _rss_kb(proc.pid)
+        cpu = cpu_seconds(proc.pid) - cpu0
+        rss1 = rss_kb(proc.pid)
         with lock:
             got = len(received)
             lat = list(latencies)
         return {'sent': sent, 'received': got, 'lost': sent - got,
                 'publish_rate_hz': round(sent / elapsed, 1),
                 'latent_state_rate_hz': round(got / elapsed, 1),
-                'latency': _percentiles(lat), 'model_cpu_share': round(cpu / elapsed, 3),
+                'latency': percentiles(lat), 'model_cpu_share': round(cpu / elapsed, 3),
                 'rss_start_mb': round(rss0 / 1024, 1), 'rss_end_mb': round(rss1 / 1024, 1),
                 'rss_growth_pct': round(100.0 * (rss1 - rss0) / max(rss0, 1), 2),
                 'duration_s': round(elapsed, 1)}
@@ -255,7 +142,6 @@ def bench_encoding(work, rate, duration):
         if client is not None:
             client.shutdown()
         graph.stop()
-        graph.lease.release()
 
 
 class _StandInDriver:
@@ -327,7 +213,7 @@ def bench_loop(work, rate, seconds):
                                'rate': float(rate), 'duration': 4.0,
                                'tau': 4.0 / max(seconds, 1.0), 'goal_tolerance': 0.0,
                                'timeout': float(seconds) + 5.0, 'max_variance': 10.0})
-        client = Client(graph.lease.domain_id)
+        client = make_client(graph.lease.domain_id, 'bench_nodes')
         if not real_driver:
             driver = _StandInDriver(client, demos.joint_names, q0, rate)
         lat = []
@@ -336,7 +222,7 @@ def bench_loop(work, rate, seconds):
 
         def on_command(msg):
             now = client.now_ns()
-            stamp = msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec
+            stamp = stamp_ns(msg)
             with lock:
                 lat.append((now - stamp) * 1e-9)
                 stamps.append(time.monotonic())
@@ -345,11 +231,11 @@ def bench_loop(work, rate, seconds):
         latent_seen = []
         client.node.create_subscription(JointState, 'latent_state',
                                         lambda m: latent_seen.append(1), 10)
-        _wait(lambda: len(latent_seen) > 10, 30, 'latent_state from the model')
+        wait_until(lambda: len(latent_seen) > 10, 30, 'latent_state from the model')
         ok, message = False, ''
         deadline = time.monotonic() + 20
         while not ok and time.monotonic() < deadline:
-            ok, message = client.trigger('/policy/start')
+            ok, message = client.call_trigger('/policy/start')
             if not ok:
                 time.sleep(0.2)
         if not ok:
@@ -364,10 +250,10 @@ def bench_loop(work, rate, seconds):
         with lock:
             n = len(stamps)
             lat_copy = list(lat)
-        client.trigger('/policy/stop')
+        client.call_trigger('/policy/stop')
         return {'driver': 'sim_driver' if real_driver else 'in-bench stand-in',
                 'target_rate_hz': rate, 'joint_command_rate_hz': round(n / elapsed, 1),
-                'stamp_to_command_latency': _percentiles(lat_copy),
+                'stamp_to_command_latency': percentiles(lat_copy),
                 'duration_s': round(elapsed, 1)}
     finally:
         if driver is not None:
@@ -375,7 +261,6 @@ def bench_loop(work, rate, seconds):
         if client is not None:
             client.shutdown()
         graph.stop()
-        graph.lease.release()
 
 
 def main(argv=None):

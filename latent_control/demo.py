@@ -40,6 +40,7 @@ import sys
 import threading
 import time
 
+from latent_control import waiting
 import numpy as np
 
 SCENARIOS = ('bimanual_arms', 'lwr')
@@ -60,14 +61,7 @@ class StageFailed(RuntimeError):
 
 def wait_until(predicate, timeout, what, period=0.01):
     """Poll ``predicate`` until truthy; raise :class:`StageFailed` naming ``what``."""
-    deadline = time.monotonic() + timeout
-    while True:
-        value = predicate()
-        if value:
-            return value
-        if time.monotonic() > deadline:
-            raise StageFailed(f'timed out after {timeout:.0f} s waiting for {what}')
-        time.sleep(period)
+    return waiting.wait_until(predicate, timeout, what, period, error=StageFailed)
 
 
 # ---------------------------------------------------------------------------- processes
@@ -169,29 +163,12 @@ class Client:
     """
 
     def __init__(self, domain_id):
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        self.rclpy = rclpy
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node('latent_control_demo', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self._stop = threading.Event()
+        from latent_control.nodes.background import BackgroundNode
         self._lock = threading.Lock()
         self.latest = {}
         self.recording = {}
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self):
-        while not self._stop.is_set() and self.context.ok():
-            try:
-                self.executor.spin_once(timeout_sec=0.05)
-            except Exception:  # noqa: B902 - shutdown races end the loop
-                if self._stop.is_set() or not self.context.ok():
-                    break
-                raise
+        self._ros = BackgroundNode('latent_control_demo', domain_id)
+        self.context, self.node = self._ros.context, self._ros.node
 
     def watch(self, topic, msg_type, qos, record=False):
         """Keep the latest message of ``topic`` (and all of them while recording)."""
@@ -225,28 +202,18 @@ class Client:
 
     def call_trigger(self, service, timeout=30.0):
         """Call a Trigger service; return ``(success, message)``."""
-        from std_srvs.srv import Trigger
-        client = self.node.create_client(Trigger, service)
-        try:
-            if not client.wait_for_service(timeout_sec=min(timeout, 20.0)):
-                raise StageFailed(f'service {service} is not available')
-            done = threading.Event()
-            future = client.call_async(Trigger.Request())
-            future.add_done_callback(lambda _f: done.set())
-            if not done.wait(timeout):
-                raise StageFailed(f'{service} did not answer within {timeout:.0f} s')
-            result = future.result()
-            return result.success, result.message
-        finally:
-            self.node.destroy_client(client)
+        return self._ros.call_trigger(service, timeout, error=StageFailed)
+
+    def require(self, service, timeout=30.0):
+        """Call a Trigger service that must succeed; return its ``message``."""
+        ok, message = self.call_trigger(service, timeout)
+        if not ok:
+            raise StageFailed(f'{service.lstrip("/")} failed: {message}')
+        return message
 
     def shutdown(self):
         """Stop spinning and shut the context down."""
-        self._stop.set()
-        self._thread.join(timeout=5)
-        self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        self.context.try_shutdown()
+        self._ros.shutdown()
 
 
 # ---------------------------------------------------------------------------- scenario runner
@@ -422,9 +389,7 @@ class Scenario:
         for k, q in enumerate(Y):
             if not self.drive_to(names, q, timeout=3.0):
                 missed += 1
-            ok, message = self.client.call_trigger('/recorder/capture')
-            if not ok:
-                raise StageFailed(f'recorder/capture failed: {message}')
+            message = self.client.require('/recorder/capture')
             if (k + 1) % 20 == 0 or k + 1 == len(Y):
                 log(f'{self.name}: taught {k + 1}/{len(Y)} keyframes ({message})')
         return missed
@@ -435,25 +400,19 @@ class Scenario:
         for k, s in enumerate(labels):
             rows = np.flatnonzero(np.asarray(sequences) == s)
             self.drive_to(names, Y[rows[0]], timeout=5.0)
-            ok, message = self.client.call_trigger('/recorder/start')
-            if not ok:
-                raise StageFailed(f'recorder/start failed: {message}')
+            message = self.client.require('/recorder/start')
             for r in rows:
                 self.command(names, Y[r])
                 time.sleep(1.0 / rate)
             self.drive_to(names, Y[rows[-1]], timeout=2.0)
-            ok, message = self.client.call_trigger('/recorder/stop')
-            if not ok:
-                raise StageFailed(f'recorder/stop failed: {message}')
+            message = self.client.require('/recorder/stop')
             log(f'{self.name}: sequence {k + 1}/{len(labels)} recorded ({message})')
 
     # ------------------------------------------------------------- learning
     def fit(self):
         """Call model/fit and wait until the policy serves the same model version."""
         t0 = time.monotonic()
-        ok, message = self.client.call_trigger('/model/fit', timeout=300)
-        if not ok:
-            raise StageFailed(f'model/fit failed: {message}')
+        message = self.client.require('/model/fit', timeout=300)
         summary = json.loads(message)
         log(f'{self.name}: model fitted in {time.monotonic() - t0:.1f} s: N={summary["N"]} '
             f'D={summary["D"]} Q={summary["Q"]} log-likelihood '
@@ -520,9 +479,7 @@ def scenario_bimanual_arms(sc):
     fit = sc.fit()
     t0 = time.monotonic()
     log('bimanual_arms: training TD(0) in simulation (policy/train) ...')
-    ok, message = sc.client.call_trigger('/policy/train', timeout=600)
-    if not ok:
-        raise StageFailed(f'policy/train failed: {message}')
+    message = sc.client.require('/policy/train', timeout=600)
     train = json.loads(message)
     log(f'bimanual_arms: trained {train["episodes"]} episodes x {train["steps"]} steps in '
         f'{time.monotonic() - t0:.1f} s, greedy success in simulation '
@@ -538,9 +495,7 @@ def scenario_bimanual_arms(sc):
         rejections0 = sc.model_rejections()
         sc.client.start_recording('/joint_states')
         sc.client.start_recording('/latent_state')
-        ok, message = sc.client.call_trigger('/policy/start')
-        if not ok:
-            raise StageFailed(f'policy/start failed: {message}')
+        message = sc.client.require('/policy/start')
         run = sc.wait_run(previous, timeout=60)
         previous = run
         time.sleep(0.3)  # the driver settles on the last command (time constant 0.02 s)
@@ -617,9 +572,7 @@ def scenario_lwr(sc):
     rejections0 = sc.model_rejections()
     sc.client.start_recording('/joint_states')
     sc.client.start_recording('/latent_state')
-    ok, message = sc.client.call_trigger('/policy/start')
-    if not ok:
-        raise StageFailed(f'policy/start failed: {message}')
+    sc.client.require('/policy/start')
     run = sc.wait_run(previous, timeout=30)
     time.sleep(0.3)  # let the driver settle on the last command
     states = sc.client.stop_recording('/joint_states')

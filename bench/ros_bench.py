@@ -1,0 +1,104 @@
+"""Shared helpers of the ROS benchmarks (bench_nodes.py, bench_loop.py): processes, figures."""
+
+import json
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+
+import numpy as np
+
+
+def cpu_seconds(pid):
+    """Return user + system CPU seconds of a process."""
+    with open(f'/proc/{pid}/stat') as handle:
+        fields = handle.read().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def rss_kb(pid):
+    """Return the resident set size of a process (kB)."""
+    with open(f'/proc/{pid}/status') as handle:
+        for line in handle:
+            if line.startswith('VmRSS:'):
+                return int(line.split()[1])
+    return 0
+
+
+def percentiles(values):
+    """Return p50 / p99 / max (ms) and the count of latencies given in seconds."""
+    if not values:
+        return {'p50_ms': None, 'p99_ms': None, 'max_ms': None, 'n': 0}
+    a = np.asarray(values) * 1e3
+    return {'p50_ms': round(float(np.percentile(a, 50)), 3),
+            'p99_ms': round(float(np.percentile(a, 99)), 3),
+            'max_ms': round(float(a.max()), 3), 'n': int(a.size)}
+
+
+def stamp_ns(msg):
+    """Return ``msg.header.stamp`` in nanoseconds."""
+    return msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec
+
+
+class Graph:
+    """
+    Node processes from console scripts in one leased ROS domain, stopped at exit.
+
+    Parameters
+    ----------
+    workdir : path
+        Directory of the processes' log files.
+    profile_dir : path, optional
+        Where :meth:`start` with ``profile=True`` writes ``<exe>.prof``.
+
+    """
+
+    def __init__(self, workdir, profile_dir=None):
+        from latent_control.demo import child_environment
+        from latent_control.ros_domains import acquire_domain_id
+        self.lease = acquire_domain_id()
+        self.env = child_environment(self.lease.domain_id)
+        for key in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE',
+                    'FASTRTPS_DEFAULT_PROFILES_FILE'):
+            if key in self.env:
+                os.environ[key] = self.env[key]
+        self.workdir = Path(workdir)
+        self.profile_dir = profile_dir
+        self.procs = {}
+
+    def start(self, exe, params, profile=False):
+        """Start ``exe`` with ROS parameters (optionally under cProfile)."""
+        path = str(Path(sys.executable).parent / exe)
+        args = [path]
+        if profile and self.profile_dir is not None:
+            args = [sys.executable, '-m', 'cProfile', '-o',
+                    str(Path(self.profile_dir) / f'{exe}.prof'), path]
+        args.append('--ros-args')
+        for key, value in params.items():
+            args += ['-p', f'{key}:={json.dumps(value)}']
+        log = open(self.workdir / f'{exe}.log', 'wb')
+        proc = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=self.env,
+                                start_new_session=True)
+        self.procs[exe] = proc
+        return proc
+
+    def stop(self):
+        """SIGINT every process (SIGKILL after 10 s) and release the domain."""
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGINT)
+        for proc in self.procs.values():
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+        self.procs.clear()
+        self.lease.release()
+
+
+def client(domain_id, name):
+    """Return a :class:`latent_control.nodes.background.BackgroundNode` in the domain."""
+    from latent_control.nodes.background import BackgroundNode
+    return BackgroundNode(name, domain_id)
