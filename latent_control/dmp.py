@@ -83,6 +83,43 @@ def basis_centres_widths(n_basis, a_xi, overlap=0.5):
     return centres, np.append(widths, widths[-1])
 
 
+def _transition(h, a_v, b_v, lib):
+    """
+    Closed-form transition of one transformation system, with ``lib`` maths.
+
+    Parameters
+    ----------
+    h : float or ndarray, shape (M,)
+        Step(s) of the DMP clock (dimensionless, >= 0).
+    a_v, b_v : float
+        Transformation system constants.
+    lib : module
+        :mod:`math` for a float ``h``, :mod:`numpy` for an array (``cosh``,
+        ``sinh``, ``cos``, ``sin`` and ``exp`` are taken from it).
+
+    Returns
+    -------
+    tuple of float or of ndarray, each shape (M,)
+        ``(p00, p01, p10, p11, g0, g1)``.
+
+    """
+    k = a_v * b_v
+    mu = 0.5 * a_v
+    d2 = mu * mu - k
+    if d2 > 1e-12:
+        d = math.sqrt(d2)
+        c, s = lib.cosh(d * h), lib.sinh(d * h) / d
+    elif d2 < -1e-12:
+        w = math.sqrt(-d2)
+        c, s = lib.cos(w * h), lib.sin(w * h) / w
+    else:
+        c, s = 1.0 + 0.5 * d2 * h * h, h * (1.0 + d2 * h * h / 6.0)
+    e = lib.exp(-mu * h)
+    p00, p01 = e * (c + mu * s), e * s
+    p10, p11 = -e * s * k, e * (c - mu * s)
+    return p00, p01, p10, p11, (1.0 - p11 - a_v * p01) / k, p01
+
+
 def transition(h, a_v, b_v):
     """
     Exact discrete transition of one transformation system over ``h`` (plain floats).
@@ -104,21 +141,7 @@ def transition(h, a_v, b_v):
         ``(p00, p01, p10, p11, g0, g1)``.
 
     """
-    k = a_v * b_v
-    mu = 0.5 * a_v
-    d2 = mu * mu - k
-    if d2 > 1e-12:
-        d = math.sqrt(d2)
-        c, s = math.cosh(d * h), math.sinh(d * h) / d
-    elif d2 < -1e-12:
-        w = math.sqrt(-d2)
-        c, s = math.cos(w * h), math.sin(w * h) / w
-    else:
-        c, s = 1.0 + 0.5 * d2 * h * h, h * (1.0 + d2 * h * h / 6.0)
-    e = math.exp(-mu * h)
-    p00, p01 = e * (c + mu * s), e * s
-    p10, p11 = -e * s * k, e * (c - mu * s)
-    return p00, p01, p10, p11, (1.0 - p11 - a_v * p01) / k, p01
+    return _transition(h, a_v, b_v, math)
 
 
 def transition_arrays(h, a_v, b_v):
@@ -138,22 +161,7 @@ def transition_arrays(h, a_v, b_v):
         ``(p00, p01, p10, p11, g0, g1)``.
 
     """
-    h = np.asarray(h, dtype=float)
-    k = a_v * b_v
-    mu = 0.5 * a_v
-    d2 = mu * mu - k
-    if d2 > 1e-12:
-        d = math.sqrt(d2)
-        c, s = np.cosh(d * h), np.sinh(d * h) / d
-    elif d2 < -1e-12:
-        w = math.sqrt(-d2)
-        c, s = np.cos(w * h), np.sin(w * h) / w
-    else:
-        c, s = 1.0 + 0.5 * d2 * h * h, h * (1.0 + d2 * h * h / 6.0)
-    e = np.exp(-mu * h)
-    p00, p01 = e * (c + mu * s), e * s
-    p10, p11 = -e * s * k, e * (c - mu * s)
-    return p00, p01, p10, p11, (1.0 - p11 - a_v * p01) / k, p01
+    return _transition(np.asarray(h, dtype=float), a_v, b_v, np)
 
 
 def _equalising_rotation(d):
