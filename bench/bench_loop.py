@@ -107,6 +107,8 @@ def run_loop(work, rate, seconds, kind, profile_dir=None):
                                    'initial_positions': q0.tolist(), 'time_constant': 0.02,
                                    'command_timeout': 1.0, 'end_effector_decimation': 50})
         graph.start('model', {'model_path': str(model_path), 'encoder': 'gp',
+                              'joint_states_depth': int(os.environ.get(
+                                  'BENCH_JOINT_STATES_DEPTH', '1')),
                               'dataset_path': str(work / 'none.npz'), 'max_variance': 10.0},
                     profile=True)
         graph.start('policy', {'model_path': str(model_path), 'mode': 'dmp',

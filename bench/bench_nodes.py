@@ -205,7 +205,7 @@ def bench_loop(work, rate, seconds):
             graph.start('sim_driver', {'robot': 'lwr', 'rate': float(rate),
                                        'initial_positions': q0.tolist(),
                                        'time_constant': 0.02, 'command_timeout': 1.0})
-        graph.start('model', {'model_path': str(model_path),
+        graph.start('model', {'model_path': str(model_path), 'joint_states_depth': 1,
                               'dataset_path': str(work / 'none.npz'), 'max_variance': 10.0})
         graph.start('policy', {'model_path': str(model_path), 'mode': 'dmp',
                                'trigger': os.environ.get('BENCH_POLICY_TRIGGER',

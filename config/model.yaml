@@ -21,3 +21,4 @@
     map_cells: 100
     map_margin: 0.5
     threads: 1
+    joint_states_depth: 100

@@ -52,6 +52,21 @@ def _model(ctx, tmp_path, **params):
     return ctx.add_node(ModelNode(context=ctx.context, parameter_overrides=overrides))
 
 
+def _fitted(ctx, tmp_path, n):
+    """A model node fitted on ``n`` postures; returns ``(node, Y)``."""
+    Y = _postures(n)
+    _write_dataset(tmp_path / 'data.npz', Y)
+    node = _model(ctx, tmp_path)
+    assert ctx.call_trigger('/model/fit', timeout=60)[0]
+    return node, Y
+
+
+def _encoding_io(ctx):
+    """Collector of latent_state and a matched joint_states publisher."""
+    latent, js = _encoding_io(ctx)
+    return latent, js
+
+
 def _stamped(names, values, sec):
     msg = joint_state(names, values)
     msg.header.stamp.sec = sec
@@ -176,18 +191,13 @@ def test_fit_encode_decode_gate_and_bad_input(ros_context, tmp_path):
 
 def test_fit_on_worker_thread_keeps_serving_then_swaps(ros_context, tmp_path):
     ctx = ros_context
-    Y = _postures(40)
-    _write_dataset(tmp_path / 'data.npz', Y)
-    node = _model(ctx, tmp_path)
-    assert ctx.call_trigger('/model/fit', timeout=60)[0]
+    node, Y = _fitted(ctx, tmp_path, 40)
     first = node.served
     # a bigger, slower refit, warm-started
     Y2 = np.vstack([Y, _postures(160, seed=1)])
     _write_dataset(tmp_path / 'data.npz', Y2)
     node.params['max_iter'] = 300
-    latent = ctx.collect('latent_state', JointState)
-    js = ctx.publisher('joint_states', JointState, 10)
-    ctx.wait_for_subscribers(js)
+    latent, js = _encoding_io(ctx)
 
     result = {}
 
@@ -225,10 +235,7 @@ def test_fit_on_worker_thread_keeps_serving_then_swaps(ros_context, tmp_path):
 
 def test_failed_fit_and_corrupt_files_keep_serving(ros_context, tmp_path):
     ctx = ros_context
-    Y = _postures(30)
-    _write_dataset(tmp_path / 'data.npz', Y)
-    node = _model(ctx, tmp_path)
-    assert ctx.call_trigger('/model/fit', timeout=60)[0]
+    node, Y = _fitted(ctx, tmp_path, 30)
     first = node.served
     model_bytes = (tmp_path / 'model.npz').read_bytes()
     # a fit that fails inside the worker (latent_dim >= D)
@@ -246,9 +253,7 @@ def test_failed_fit_and_corrupt_files_keep_serving(ros_context, tmp_path):
     ok, message = ctx.call_trigger('/model/load')
     assert not ok and 'cannot load model' in message and 'previous model' in message
     assert node.served is first
-    latent = ctx.collect('latent_state', JointState)
-    js = ctx.publisher('joint_states', JointState, 10)
-    ctx.wait_for_subscribers(js)
+    latent, js = _encoding_io(ctx)
     js.publish(_stamped(NAMES, Y[0], 5))
     latent.wait_for(1, 5)
     status = _status(ctx, lambda s: s['level'] == 'error')

@@ -65,7 +65,8 @@ data, -> 1 far from it), or with the raw predictive variance (normalised data
 units) when false, ``command_format``, ``joints`` (output joints and their
 order; default the model's), ``trajectory_time``, ``latent_frame``, ``map_cells``,
 ``map_margin``, ``threads`` (BLAS threads of this process, default 1; see
-:mod:`latent_control.blas_threads`).
+:mod:`latent_control.blas_threads`), ``joint_states_depth`` (100: every posture is
+encoded through scheduling hiccups; 1: only the newest, for control loops).
 
 """
 
@@ -104,11 +105,10 @@ LATENT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
-# joint_states: best effort like the sensor-data profile (so any publisher matches) but
-# a deeper queue: at 500 Hz the profile's 5 messages are 10 ms, less than one
-# scheduling hiccup on a loaded 2-core machine.
-JOINT_STATES_SUB_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
-                                  durability=DurabilityPolicy.VOLATILE)
+# joint_states: best effort like the sensor-data profile (so any publisher matches) with
+# the depth of parameter joint_states_depth: by default deeper than the profile's 5 (at
+# 500 Hz those are 10 ms, less than one scheduling hiccup on a loaded 2-core machine);
+# 1 in a control loop, where a queue of stale postures is only latency.
 
 PARAMS = (
     Param('dataset_path', 'dataset.npz', 'Data set file written by the recorder.'),
@@ -142,6 +142,9 @@ PARAMS = (
     Param('map_margin', 0.5, 'Latent units added around the data in ~/latent_map.',
           minimum=0.0),
     Param('threads', 1, 'BLAS/OpenMP threads of this process.', minimum=1),
+    Param('joint_states_depth', 100, 'Queue depth of the joint_states subscription (100: '
+          'every posture encoded through hiccups; 1: only the newest, least latency in a '
+          'control loop).', minimum=1),
 )
 
 
@@ -460,7 +463,9 @@ class ModelNode(Node):
         self.map_pub = self.create_publisher(OccupancyGrid, '~/latent_map', LATCHED_QOS)
         self.markers_pub = self.create_publisher(MarkerArray, '~/demonstrations', LATCHED_QOS)
         self.create_subscription(JointState, 'joint_states', self._on_joint_states,
-                                 JOINT_STATES_SUB_QOS)
+                                 QoSProfile(depth=p['joint_states_depth'],
+                                            reliability=ReliabilityPolicy.BEST_EFFORT,
+                                            durability=DurabilityPolicy.VOLATILE))
         self.create_subscription(JointState, 'latent_command', self._on_latent_command,
                                  COMMAND_QOS)
         # The fit answer is awaited in a coroutine; its own (reentrant) callback group
