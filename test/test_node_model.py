@@ -53,7 +53,7 @@ def _model(ctx, tmp_path, **params):
 
 
 def _fitted(ctx, tmp_path, n):
-    """A model node fitted on ``n`` postures; returns ``(node, Y)``."""
+    """Fit a model node on ``n`` postures; return ``(node, Y)``."""
     Y = _postures(n)
     _write_dataset(tmp_path / 'data.npz', Y)
     node = _model(ctx, tmp_path)
@@ -62,8 +62,10 @@ def _fitted(ctx, tmp_path, n):
 
 
 def _encoding_io(ctx):
-    """Collector of latent_state and a matched joint_states publisher."""
-    latent, js = _encoding_io(ctx)
+    """Return a collector of latent_state and a matched joint_states publisher."""
+    latent = ctx.collect('latent_state', JointState)
+    js = ctx.publisher('joint_states', JointState, 10)
+    ctx.wait_for_subscribers(js)
     return latent, js
 
 
@@ -327,8 +329,9 @@ def test_fit_model_sparse_forced_auto_and_off(tmp_path):
     from latent_control.gplvm import GPLVM, load_model
     from latent_control.sparse_gplvm import SparseGPLVM
     data = _write_dataset(tmp_path / 'data.npz', _postures(40))
-    settings = dict(latent_dim=2, init='pca', max_iter=20, seed=0, template_prior=False,
-                    sequence_length=0, n_inducing=8, encoder='gp')
+    settings = {'latent_dim': 2, 'init': 'pca', 'max_iter': 20, 'seed': 0,
+                'template_prior': False, 'sequence_length': 0, 'n_inducing': 8,
+                'encoder': 'gp'}
     model, summary = fit_model(data, sparse='true', **settings)
     assert isinstance(model, SparseGPLVM) and summary['sparse']
     assert model.inducing_.shape == (8, 2) and np.isfinite(summary['log_likelihood'])
