@@ -225,7 +225,16 @@ class MLEncoder:
         the single nearest-neighbour start runs into, at extra cost only for those
         points (and for postures off the latent manifold).
     retry_tol : float
-        Residual threshold (normalised units squared, default 1e-8).
+        Absolute part of the residual threshold (normalised units squared, default
+        1e-8).
+    retry_noise : float
+        Relative part: the threshold is ``retry_tol + retry_noise * noise`` with the
+        model's white-noise variance (normalised units; default 4). A noisy posture
+        keeps a residual of about the noise variance at its optimum; with the
+        absolute 1e-8 alone every noisy posture was retried (lwr_position, N = 720,
+        fitted and tested with 0.01 joint-std noise: 4.1 ms per posture in a batch
+        of 40 and 8.6 ms for one; with the relative threshold 0.09 ms and 0.7 ms,
+        the same latent points). Local optima leave residuals far above the noise.
     grid_starts : int
         Points still above ``retry_tol`` after the retry are solved once more from a
         regular grid over the latent box of the data with about ``grid_starts``
@@ -239,7 +248,8 @@ class MLEncoder:
     """
 
     def __init__(self, Z, Yn, alpha, Kinv, kernel, *, max_iter=60, tol=1e-10, n_starts=1,
-                 retry_starts=8, retry_tol=1e-8, grid_starts=64, start_encoder=None):
+                 retry_starts=8, retry_tol=1e-8, retry_noise=4.0, grid_starts=64,
+                 start_encoder=None):
         self.Z = np.asarray(Z, dtype=float)
         self.Yn = np.asarray(Yn, dtype=float)
         self.alpha = np.asarray(alpha, dtype=float)
@@ -252,6 +262,9 @@ class MLEncoder:
             raise ValueError(f'n_starts must be >= 1, got {n_starts}')
         self.retry_starts = int(retry_starts)
         self.retry_tol = float(retry_tol)
+        self.retry_noise = float(retry_noise)
+        #: residual per output above which a point is solved again (normalised units^2)
+        self.retry_threshold_ = self.retry_tol + self.retry_noise * float(kernel.noise)
         self.start_encoder = start_encoder
         self.grid_starts = int(grid_starts)
         Qd = self.Z.shape[1]
@@ -385,7 +398,7 @@ class MLEncoder:
             starts = self.Z[idx[:, :k]]
         Zout, res = self._best_of(Yn, starts)
         if self.retry_starts > 0 and idx is not None and idx.shape[1] > k:
-            redo = np.flatnonzero(res / D > self.retry_tol)
+            redo = np.flatnonzero(res / D > self.retry_threshold_)
             if redo.size:
                 more = self.Z[idx[redo, k:]]
                 if self.start_encoder is not None:
@@ -396,7 +409,7 @@ class MLEncoder:
                 Zout[redo[better]] = Zr[better]
                 res[redo[better]] = rr[better]
         if len(self._grid) and z0 is None:
-            redo = np.flatnonzero(res / D > self.retry_tol)
+            redo = np.flatnonzero(res / D > self.retry_threshold_)
             if redo.size:
                 grid = np.broadcast_to(self._grid, (redo.size,) + self._grid.shape)
                 Zr, rr = self._best_of(Yn[redo], grid)
@@ -415,7 +428,7 @@ class MLEncoder:
         """Return (header, arrays); the encoder is rebuilt from the model on load."""
         return ({'type': 'MLEncoder', 'max_iter': self.max_iter, 'tol': self.tol,
                  'n_starts': self.n_starts, 'retry_starts': self.retry_starts,
-                 'retry_tol': self.retry_tol,
+                 'retry_tol': self.retry_tol, 'retry_noise': self.retry_noise,
                  'grid_starts': self.grid_starts,
                  'gp_start': self.start_encoder is not None}, {})
 
@@ -605,6 +618,7 @@ def encoder_from_state(method, model, header, arrays):
                               n_starts=header['n_starts'],
                               retry_starts=header['retry_starts'],
                               retry_tol=header['retry_tol'],
+                              retry_noise=header.get('retry_noise', 0.0),
                               grid_starts=header['grid_starts'])
     if kind == 'LLEncoder':
         return LLEncoder(model._Yn, model.latent_, k=header['k'], reg=header['reg'])

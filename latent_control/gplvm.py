@@ -592,7 +592,9 @@ def _check_Y(Y, name='Y'):
     Y = np.asarray(Y, dtype=float)
     if Y.ndim != 2:
         raise ValueError(f'{name} must be a 2-D array (N, D), got shape {Y.shape}')
-    if not np.all(np.isfinite(Y)):
+    # a finite sum proves every entry finite (one pass, no temporary); only an
+    # inf / NaN sum (or an overflow of huge values) needs the elementwise check
+    if not math.isfinite(Y.sum()) and not np.all(np.isfinite(Y)):
         raise ValueError(f'{name} must contain only finite values (no NaN or inf)')
     return Y
 
@@ -1343,9 +1345,20 @@ class GPLVM:
 
     def _variance(self, ks):
         """``k** - k*^T K^-1 k*`` for rows ks (M, N) of SE + bias (may overwrite ks)."""
-        if self._Lk is not None and ks.shape[0] > 4 and ks.flags['F_CONTIGUOUS']:
-            # K^-1 = Lk Lk^T: one triangular product (half a GEMM) instead of ks @ K^-1
-            V = blas.dtrmm(1.0, self._Lk, ks, side=1, lower=1, overwrite_b=1)
+        if self._Lk is not None:
+            # K^-1 = Lk Lk^T: triangular products (half the memory traffic of
+            # ks @ K^-1, which dominates for few points: N = 720, one point 170 -> 90 us,
+            # four points 480 -> 200 us)
+            if ks.shape[0] <= 8:
+                # one matrix-vector product per row: OpenBLAS's small-M dtrmm is slower
+                var = np.empty(ks.shape[0])
+                for i, row in enumerate(ks):
+                    v = blas.dtrmv(self._Lk, row, trans=1, lower=1)
+                    var[i] = self._kss - float(v @ v)
+                np.maximum(var, 0.0, out=var)
+                return var
+            V = blas.dtrmm(1.0, self._Lk, np.asfortranarray(ks), side=1, lower=1,
+                           overwrite_b=1)
             var = self._kss - np.einsum('ij,ij->i', V, V)
         else:
             var = self._kss - np.einsum('ij,ij->i', ks @ self._Kinv, ks)

@@ -482,7 +482,8 @@ def _sparse_ml_encoder_class():
         matrix ``C``), while the starting points are, as in the thesis, the latent
         points of the nearest *training* postures (then the next-nearest ones, the
         ``gp`` estimate and a grid over the latent box of the data for points whose
-        residual stays above ``retry_tol``; the same policy as MLEncoder).
+        residual stays above ``retry_tol + retry_noise * noise``; the same policy as
+        MLEncoder).
 
         Parameters
         ----------
@@ -494,7 +495,8 @@ def _sparse_ml_encoder_class():
             The fitted sparse predictor.
         **options
             Keyword options of MLEncoder (``max_iter``, ``tol``, ``n_starts``,
-            ``retry_starts``, ``retry_tol``, ``grid_starts``, ``start_encoder``).
+            ``retry_starts``, ``retry_tol``, ``retry_noise``, ``grid_starts``,
+            ``start_encoder``).
 
         """
 
@@ -545,14 +547,14 @@ def _sparse_ml_encoder_class():
                 _, idx = self._tree.query(Yn, k=kq)
                 idx = np.asarray(idx).reshape(M, kq)
                 Z, res = self._best_of(Yn, self.Z_train[idx[:, :k]])
-                redo = np.flatnonzero(res / D > self.retry_tol)
+                redo = np.flatnonzero(res / D > self.retry_threshold_)
                 if redo.size and (kq > k or self.start_encoder is not None):
                     more = self.Z_train[idx[redo, k:]]
                     if self.start_encoder is not None:
                         zg = np.asarray(self.start_encoder.encode(Yn[redo]), dtype=float)
                         more = np.concatenate([zg[:, None, :], more], axis=1)
                     self._retry(Yn, Z, res, redo, more)
-                redo = np.flatnonzero(res / D > self.retry_tol)
+                redo = np.flatnonzero(res / D > self.retry_threshold_)
                 if redo.size and len(self._grid):
                     grid = np.broadcast_to(self._grid, (redo.size,) + self._grid.shape)
                     self._retry(Yn, Z, res, redo, grid)
@@ -1073,7 +1075,8 @@ class SparseGPLVM(GPLVM):
             return model._ml_encoder(
                 use_gp_start=h.get('gp_start', True), max_iter=h['max_iter'],
                 tol=h['tol'], n_starts=h['n_starts'], retry_starts=h['retry_starts'],
-                retry_tol=h['retry_tol'], grid_starts=h['grid_starts'])
+                retry_tol=h['retry_tol'], retry_noise=h.get('retry_noise', 0.0),
+                grid_starts=h['grid_starts'])
 
         model._restore_encoders(header, arrays, build)
         return model

@@ -479,3 +479,44 @@ def test_hyper_scale_is_a_reparametrisation():
     _check_objective_grad(b)
     with pytest.raises(ValueError, match='hyper_scale'):
         GPLVM(2, hyper_scale=0.0)
+
+
+def test_decode_variance_paths_match_closed_form():
+    """One point, small batches (per-row trmv) and large batches (trmm) agree with eq. 2.2."""
+    rng = np.random.default_rng(4)
+    Z = rng.standard_normal((50, 2))
+    Y = np.linalg.cholesky(kernel_matrix(Z, KernelParams(1.0, 1.0, 1e-6, 1e-4))) \
+        @ rng.standard_normal((50, 5))
+    model = GPLVM(2, init=Z, seed=0).fit(Y, max_iter=20)
+    p = model.kernel_
+    Zs = rng.standard_normal((30, 2))
+    Zt = model.latent_
+    ks = kernel_matrix(np.vstack([Zs, Zt]), p)[:30, 30:]
+    K = kernel_matrix(Zt, p)
+    expected = p.variance + p.bias - np.einsum('ij,ji->i', ks, np.linalg.solve(K, ks.T))
+    for M in (1, 3, 8, 9, 30):
+        np.testing.assert_allclose(model.decode(Zs[:M])[1], expected[:M], rtol=1e-8,
+                                   atol=1e-10)
+    np.testing.assert_allclose(model.decode(Zs[0])[1], model.decode_with_grad(Zs[0])[1],
+                               rtol=1e-9, atol=1e-12)
+
+
+def test_ml_retry_threshold_relative_to_noise():
+    rng = np.random.default_rng(5)
+    t = np.linspace(-1.5, 1.5, 40)
+    Z = np.column_stack([t, np.sin(2 * t)])
+    F = np.linalg.cholesky(kernel_matrix(Z, KernelParams(1.0, 1.0, 1e-6, 1e-6))) \
+        @ rng.standard_normal((40, 6))
+    Y = F + 0.02 * rng.standard_normal(F.shape)
+    noisy = F[::4] + 0.02 * rng.standard_normal((10, 6))
+    out = {}
+    for rn in (0.0, 4.0):
+        model = GPLVM(2, init=Z, seed=0, encoder_options={'ml': {'retry_noise': rn}}).fit(
+            Y, max_iter=50)
+        enc = model.encoder('ml')
+        assert enc.retry_threshold_ == pytest.approx(1e-8 + rn * model.kernel_.noise)
+        out[rn] = model.encode(noisy, 'ml')
+        # noisy postures rest at about the noise variance, below the relative threshold
+        if rn:
+            assert np.median(enc.last_residual_) < enc.retry_threshold_
+    np.testing.assert_allclose(out[4.0], out[0.0], atol=1e-3)
