@@ -41,14 +41,14 @@ for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
 
 from latent_control.waiting import wait_until  # noqa: E402
 import numpy as np  # noqa: E402
-from ros_bench import client, cpu_seconds, Graph, percentiles, stamp_ns  # noqa: E402
+from ros_bench import client, cpu_seconds, Graph, percentiles, save_model, \
+    stamp_ns  # noqa: E402
 
 
 def fit_model(path, kind):
     """Fit and save the loop's model with its joint names; return the demonstrations."""
     from latent_control.demonstrations import make_demonstrations
     from latent_control.gplvm import GPLVM
-    from latent_control.nodes.model import _write_joint_names
     from latent_control.sparse_gplvm import SparseGPLVM
     if kind == 'full':
         demos = make_demonstrations('lwr_alpha', n=6)
@@ -57,10 +57,7 @@ def fit_model(path, kind):
         demos = make_demonstrations('lwr_alpha', samples=28)
         model = SparseGPLVM(2, n_inducing=100, seed=0).fit(
             demos.Y, sequences=demos.sequences, max_iter=300)
-    model.encoder('gp')
-    model.save(str(path))
-    _write_joint_names(path, demos.joint_names)
-    return demos
+    return save_model(model, path, demos)
 
 
 def count_topics(domain_id, seconds, delay):

@@ -33,13 +33,12 @@ for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
 from latent_control.waiting import wait_until  # noqa: E402
 import numpy as np  # noqa: E402
 from ros_bench import client as make_client, cpu_seconds, Graph, percentiles, rss_kb, \
-    stamp_ns  # noqa: E402
+    save_model, stamp_ns  # noqa: E402
 
 
 def _fit_model(path, task):
     from latent_control.demonstrations import make_demonstrations
     from latent_control.gplvm import GPLVM
-    from latent_control.nodes.model import _write_joint_names
     if task == 'bimanual_arms':
         demos = make_demonstrations('bimanual_arms')
         model = GPLVM(2, seed=0).fit(demos.Y, max_iter=200)
@@ -47,10 +46,7 @@ def _fit_model(path, task):
         demos = make_demonstrations('lwr_position', n=4)
         model = GPLVM(2, init='random', seed=0, template_prior=True).fit(
             demos.Y, sequences=demos.sequences, max_iter=200)
-    model.encoder('gp')
-    model.save(str(path))
-    _write_joint_names(path, demos.joint_names)
-    return demos
+    return save_model(model, path, demos)
 
 
 def bench_encoding(work, rate, duration):

@@ -98,6 +98,15 @@ class Graph:
         self.lease.release()
 
 
+def save_model(model, path, demos):
+    """Build the model's ``gp`` encoder, save it and its joint names next to it."""
+    from latent_control.nodes.model import _write_joint_names
+    model.encoder('gp')
+    model.save(str(path))
+    _write_joint_names(path, demos.joint_names)
+    return demos
+
+
 def client(domain_id, name):
     """Return a :class:`latent_control.nodes.background.BackgroundNode` in the domain."""
     from latent_control.nodes.background import BackgroundNode

@@ -70,6 +70,14 @@ def _fit(ctx, tmp_path, **params):
     return node
 
 
+def _fitted_sequences(ctx, tmp_path):
+    """Fit a model node on sequences; return it, its latent points and demo 0's rows."""
+    _sequences_dataset(tmp_path / 'data.npz')
+    model_node = _fit(ctx, tmp_path)
+    Z = model_node.served.model.latent_
+    return model_node, Z, demonstration_rows(model_node.served.model.sequences_, 0)
+
+
 def _policy(ctx, tmp_path, **params):
     values = {'model_path': str(tmp_path / 'model.npz'), 'rate': 50.0, 'duration': 1.0,
               'value_path': str(tmp_path / 'value.npz')}
@@ -91,10 +99,7 @@ def test_services_fail_without_model(ros_context, tmp_path):
 
 def test_dmp_run_reaches_goal_and_gate_blocks_far_goal(ros_context, tmp_path):
     ctx = ros_context
-    _sequences_dataset(tmp_path / 'data.npz')
-    model_node = _fit(ctx, tmp_path)
-    Z = model_node.served.model.latent_
-    rows = demonstration_rows(model_node.served.model.sequences_, 0)
+    model_node, Z, rows = _fitted_sequences(ctx, tmp_path)
     policy = _policy(ctx, tmp_path, max_variance=0.5, goal_tolerance=0.05)
     ok, message = ctx.call_trigger('/policy/start')
     assert not ok and 'no latent_state' in message
@@ -213,10 +218,7 @@ def test_td0_train_then_run(ros_context, tmp_path):
 
 def test_event_driven_trigger_steps_once_per_latent_state(ros_context, tmp_path):
     ctx = ros_context
-    _sequences_dataset(tmp_path / 'data.npz')
-    model_node = _fit(ctx, tmp_path)
-    Z = model_node.served.model.latent_
-    rows = demonstration_rows(model_node.served.model.sequences_, 0)
+    model_node, Z, rows = _fitted_sequences(ctx, tmp_path)
     policy = _policy(ctx, tmp_path, trigger='latent_state', goal_tolerance=0.05)
     echo = _Echo(ctx, Z[rows[0]] + 0.05)
     ctx.wait_for_subscribers(echo.pub, 1)
