@@ -8,7 +8,12 @@ the script reports wall-clock and CPU agent-steps per second (CPU time is the
 honest figure on a shared machine), plus the estimated minutes of a full 25-trial
 Fig. 5.7 run (25 x 5000 x 500 agent-steps of the 2-D learner at the measured CPU
 speed; the 4-D learner runs in parallel in the second process and its episodes are
-shorter, see the experiment's JSON for measured totals).
+shorter). The estimate is an upper bound: the first episodes of a run end early
+(optimistic initial values drive the agents into terminations), so start sampling
+and encoding dominate a short benchmark, while in a full run most episodes last
+their 500 steps. Measured (this machine, 2026-12-13, 25 trials x 3000 episodes):
+36.9 M agent-steps of the 2-D learner in 312 s CPU (118 k agent-steps/s), i.e.
+about 9 minutes CPU for the full 5000 episodes.
 """
 
 import argparse
@@ -64,7 +69,7 @@ def main(argv=None):
     """Run the benchmark and print a JSON summary."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[1])
     parser.add_argument('--trials', type=int, default=25)
-    parser.add_argument('--episodes', type=int, default=4)
+    parser.add_argument('--episodes', type=int, default=10)
     parser.add_argument('--json', default=None)
     args = parser.parse_args(argv)
     rows = [bench(t, lrn, args.trials, args.episodes) for t, lrn in CASES]
