@@ -32,6 +32,8 @@ Subcommand: ``latent-control-experiment constraint-fraction [--quick] [--tasks T
 
 import time
 
+from latent_control.experiments.task_runs import (add_standard_options, parse_tasks,
+                                                  seed_and_quick, task_report)
 import numpy as np
 
 TOLERANCES = {'bimanual_arms': 0.005, 'lwr_plane': 0.003}
@@ -192,52 +194,38 @@ def run_task(task, *, trials=20, seed=0, n_samples=1000, max_iter=500, n_test=10
     return result
 
 
-def _figures(results, directory):
-    from latent_control.experiments.figures import maybe_pyplot, save_figure
+def _figure(plt, res, examples):
+    """Draw latent samples and first end effector, kept vs broken, per model; (figure, name)."""
     from latent_control.robots import make_robot
-    plt = maybe_pyplot()
-    if plt is None:
-        return []
-    paths = []
-    for res in results:
-        examples = res.get('_examples') or {}
-        if not examples:
-            continue
-        task = res['task']
-        robot = make_robot('lwr' if task.startswith('lwr') else task)
-        fig, axes = plt.subplots(2, len(examples), figsize=(4.2 * len(examples), 8),
-                                 squeeze=False)
-        for k, (name, ex) in enumerate(examples.items()):
-            ok = ex['ok']
-            ax = axes[0, k]
-            ax.scatter(*ex['samples'][ok].T, s=3, c='tab:blue', label='kept')
-            ax.scatter(*ex['samples'][~ok].T, s=3, c='tab:red', label='broken')
-            ax.plot(*ex['model'].latent_.T, 'ko', ms=3, mfc='none', label='data')
-            ax.set_title(f'{name}: latent space ({100 * ok.mean():.1f} % kept)')
-            q, _ = ex['model'].decode(ex['samples'])
-            ee = robot.end_effectors(q)[:, 0]
-            ee_data = robot.end_effectors(ex['Y'])[:, 0]
-            axis = (0, 1) if task == 'bimanual_arms' else (1, 2)
-            ax = axes[1, k]
-            ax.scatter(ee[ok][:, axis[0]], ee[ok][:, axis[1]], s=3, c='tab:blue')
-            ax.scatter(ee[~ok][:, axis[0]], ee[~ok][:, axis[1]], s=3, c='tab:red')
-            ax.plot(ee_data[:, axis[0]], ee_data[:, axis[1]], 'ko', ms=3, mfc='none')
-            ax.set_title('end-effector (first) ' + ('x-y' if axis == (0, 1) else 'y-z'))
-            ax.set_aspect('equal', adjustable='datalim')
-        axes[0, 0].legend(fontsize=7)
-        paths.append(save_figure(fig, directory, f'table5_3_{task}'))
-    return paths
+    task = res['task']
+    robot = make_robot('lwr' if task.startswith('lwr') else task)
+    fig, axes = plt.subplots(2, len(examples), figsize=(4.2 * len(examples), 8),
+                             squeeze=False)
+    for k, (name, ex) in enumerate(examples.items()):
+        ok = ex['ok']
+        ax = axes[0, k]
+        ax.scatter(*ex['samples'][ok].T, s=3, c='tab:blue', label='kept')
+        ax.scatter(*ex['samples'][~ok].T, s=3, c='tab:red', label='broken')
+        ax.plot(*ex['model'].latent_.T, 'ko', ms=3, mfc='none', label='data')
+        ax.set_title(f'{name}: latent space ({100 * ok.mean():.1f} % kept)')
+        q, _ = ex['model'].decode(ex['samples'])
+        ee = robot.end_effectors(q)[:, 0]
+        ee_data = robot.end_effectors(ex['Y'])[:, 0]
+        axis = (0, 1) if task == 'bimanual_arms' else (1, 2)
+        ax = axes[1, k]
+        ax.scatter(ee[ok][:, axis[0]], ee[ok][:, axis[1]], s=3, c='tab:blue')
+        ax.scatter(ee[~ok][:, axis[0]], ee[~ok][:, axis[1]], s=3, c='tab:red')
+        ax.plot(ee_data[:, axis[0]], ee_data[:, axis[1]], 'ko', ms=3, mfc='none')
+        ax.set_title('end-effector (first) ' + ('x-y' if axis == (0, 1) else 'y-z'))
+        ax.set_aspect('equal', adjustable='datalim')
+    axes[0, 0].legend(fontsize=7)
+    return fig, f'table5_3_{task}'
 
 
 def run(args):
     """Run the constraint-fraction experiment; return the JSON dict."""
-    seed = int(getattr(args, 'seed', 0) or 0)
-    quick = bool(getattr(args, 'quick', False))
-    tasks = getattr(args, 'tasks', None) or 'bimanual_arms,lwr_plane'
-    tasks = [t.strip() for t in tasks.split(',') if t.strip()]
-    for task in tasks:
-        if task not in TOLERANCES:
-            raise ValueError(f'tasks must be among {sorted(TOLERANCES)}, got {task!r}')
+    seed, quick = seed_and_quick(args)
+    tasks = parse_tasks(getattr(args, 'tasks', None), sorted(TOLERANCES))
     trials = getattr(args, 'trials', None) or (2 if quick else 20)
     opts = {'trials': int(trials), 'seed': seed,
             'n_samples': 300 if quick else 1000,
@@ -247,13 +235,7 @@ def run(args):
     if getattr(args, 'variants', False):
         opts['models'] = {**MODELS, **VARIANTS}
     results = [run_task(task, **opts) for task in tasks]
-    out = {'experiment': 'constraint-fraction', 'quick': quick, 'seed': seed}
-    if getattr(args, 'figures', None):
-        out['figures'] = _figures(results, args.figures)
-    for res in results:
-        res.pop('_examples', None)
-    out['tasks'] = {res['task']: res for res in results}
-    return out
+    return task_report('constraint-fraction', results, args, _figure)
 
 
 def add_commands(subparsers):
@@ -262,13 +244,10 @@ def add_commands(subparsers):
         'constraint-fraction',
         help='Table 5.3: fraction of random latent points whose decoded posture keeps '
              'the task constraint, GPLVM vs PCA')
-    p.add_argument('--quick', action='store_true', help='2 trials, small samples (seconds)')
+    add_standard_options(p, quick_help='2 trials, small samples (seconds)')
     p.add_argument('--tasks', default=None,
                    help='comma-separated: bimanual_arms,lwr_plane (default both)')
     p.add_argument('--trials', type=int, default=None, help='default 20 (quick: 2)')
     p.add_argument('--variants', action='store_true',
                    help='also fit the GPLVM without the latent prior')
-    p.add_argument('--seed', type=int, default=0)
-    p.add_argument('--json', default=None, help='also write the result to this file')
-    p.add_argument('--figures', default=None, help='directory for PNG figures')
     p.set_defaults(func=run)

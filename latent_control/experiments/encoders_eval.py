@@ -31,6 +31,8 @@ Subcommand: ``latent-control-experiment encoders [--quick] [--tasks T,..]
 
 import time
 
+from latent_control.experiments.task_runs import (add_standard_options, parse_tasks,
+                                                  seed_and_quick, task_report)
 import numpy as np
 
 ENCODERS = ('gp', 'ml', 'll', 'gp+ml')
@@ -194,57 +196,37 @@ def run_task(task, *, seed=0, n_samples=500, max_iter=500, spread=0.2, n_lines=1
     return result
 
 
-def _figures(results, directory):
-    from latent_control.experiments.figures import maybe_pyplot, save_figure
-    plt = maybe_pyplot()
-    if plt is None:
-        return []
-    paths = []
-    for res in results:
-        ex = res.get('_examples')
-        if not ex:
-            continue
-        methods = [m for m in ENCODERS if m in ex]
-        fig, axes = plt.subplots(1, len(methods), figsize=(4 * len(methods), 4),
-                                 squeeze=False)
-        err_all = {m: latent_nmse(ex[m], ex['samples'], ex['latent']) for m in methods}
-        for ax, m in zip(axes[0], methods):
-            err = err_all[m]
-            colours = np.where(err <= 1e-4, 'tab:blue',
-                               np.where(err <= THRESHOLD, 'tab:orange', 'tab:red'))
-            ax.scatter(*ex['samples'].T, s=6, facecolors='none', edgecolors='0.6')
-            ax.scatter(*ex[m].T, s=4, c=colours)
-            ax.set_title(f'[{m}] {100 * np.mean(err > THRESHOLD):.1f} % > 1e-3')
-            lo = ex['samples'].min(axis=0)
-            hi = ex['samples'].max(axis=0)
-            pad = 0.2 * (hi - lo)
-            ax.set_xlim(lo[0] - pad[0], hi[0] + pad[0])
-            ax.set_ylim(lo[1] - pad[1], hi[1] + pad[1])
-        paths.append(save_figure(fig, directory, f"fig5_5_encoders_{res['task']}"))
-    return paths
+def _figure(plt, res, ex):
+    """Draw encoded vs sampled latent points, coloured by nMSE, per encoder; (figure, name)."""
+    methods = [m for m in ENCODERS if m in ex]
+    fig, axes = plt.subplots(1, len(methods), figsize=(4 * len(methods), 4),
+                             squeeze=False)
+    err_all = {m: latent_nmse(ex[m], ex['samples'], ex['latent']) for m in methods}
+    for ax, m in zip(axes[0], methods):
+        err = err_all[m]
+        colours = np.where(err <= 1e-4, 'tab:blue',
+                           np.where(err <= THRESHOLD, 'tab:orange', 'tab:red'))
+        ax.scatter(*ex['samples'].T, s=6, facecolors='none', edgecolors='0.6')
+        ax.scatter(*ex[m].T, s=4, c=colours)
+        ax.set_title(f'[{m}] {100 * np.mean(err > THRESHOLD):.1f} % > 1e-3')
+        lo = ex['samples'].min(axis=0)
+        hi = ex['samples'].max(axis=0)
+        pad = 0.2 * (hi - lo)
+        ax.set_xlim(lo[0] - pad[0], hi[0] + pad[0])
+        ax.set_ylim(lo[1] - pad[1], hi[1] + pad[1])
+    return fig, f"fig5_5_encoders_{res['task']}"
 
 
 def run(args):
     """Run the encoder evaluation; return the JSON dict."""
-    seed = int(getattr(args, 'seed', 0) or 0)
-    quick = bool(getattr(args, 'quick', False))
-    tasks = getattr(args, 'tasks', None) or 'bimanual_arms,lwr_plane'
-    tasks = [t.strip() for t in tasks.split(',') if t.strip()]
-    for task in tasks:
-        if task not in TASKS:
-            raise ValueError(f'tasks must be among {TASKS}, got {task!r}')
+    seed, quick = seed_and_quick(args)
+    tasks = parse_tasks(getattr(args, 'tasks', None), TASKS)
     opts = {'seed': seed, 'n_samples': 100 if quick else 500,
             'max_iter': 150 if quick else 500, 'n_lines': 3 if quick else 10,
             'line_points': 150 if quick else 400,
             'keep_examples': bool(getattr(args, 'figures', None))}
     results = [run_task(task, **opts) for task in tasks]
-    out = {'experiment': 'encoders', 'quick': quick, 'seed': seed}
-    if getattr(args, 'figures', None):
-        out['figures'] = _figures(results, args.figures)
-    for res in results:
-        res.pop('_examples', None)
-    out['tasks'] = {res['task']: res for res in results}
-    return out
+    return task_report('encoders', results, args, _figure)
 
 
 def add_commands(subparsers):
@@ -252,10 +234,7 @@ def add_commands(subparsers):
     p = subparsers.add_parser(
         'encoders', help='Tables 5.1/5.2: nMSE and fraction of points with nMSE > 1e-3 of '
                          'the gp, ml, ll and gp+ml encoders, and their continuity')
-    p.add_argument('--quick', action='store_true', help='small sizes for tests (seconds)')
+    add_standard_options(p, quick_help='small sizes for tests (seconds)')
     p.add_argument('--tasks', default=None,
                    help='comma-separated among bimanual_arms,lwr_plane,lwr_position')
-    p.add_argument('--seed', type=int, default=0)
-    p.add_argument('--json', default=None, help='also write the result to this file')
-    p.add_argument('--figures', default=None, help='directory for PNG figures')
     p.set_defaults(func=run)

@@ -25,6 +25,7 @@ Subcommand: ``latent-control-experiment table31 [--quick] [--all] [--seed S]
 
 import time
 
+from latent_control.experiments.task_runs import add_standard_options, seed_and_quick
 from latent_control.initialisations import initialise
 from latent_control.procrustes import procrustes_error
 import numpy as np
@@ -298,8 +299,8 @@ def _figures(result, directory):
 
 def run(args):
     """Run the Table 3.1 reproduction and the better-optima fits; return the JSON dict."""
-    seed = int(getattr(args, 'seed', 0) or 0)
-    if getattr(args, 'quick', False):
+    seed, quick = seed_and_quick(args)
+    if quick:
         grid = {'lengthscales': (1.41,), 'dims': (3, 65), 'repetitions': 2, 'n_starts': 5}
         optima = {'seeds': (seed,), 'max_iter': 150, 'warmup': 50}
     else:
@@ -314,8 +315,7 @@ def run(args):
     start = time.perf_counter()
     table = reconstruction_errors(seed=seed, **grid)
     table['seconds'] = round(time.perf_counter() - start, 3)
-    result = {'experiment': 'table31', 'quick': bool(getattr(args, 'quick', False)),
-              'seed': seed, 'table31': table}
+    result = {'experiment': 'table31', 'quick': quick, 'seed': seed, 'table31': table}
     if not getattr(args, 'no_optima', False):
         start = time.perf_counter()
         result['better_optima'] = better_optima(**optima)
@@ -330,10 +330,9 @@ def add_commands(subparsers):
     p = subparsers.add_parser(
         'table31', help='Table 3.1 / Fig. 3.9: GPLVM-MDS vs PCA Procrustes errors on '
                         'synthetic data, and GPLVM fits from each initialisation')
-    p.add_argument('--quick', action='store_true', help='small grid for tests (seconds)')
+    add_standard_options(p, quick_help='small grid for tests (seconds)')
     p.add_argument('--all', action='store_true',
                    help="the thesis's full grid: 5 lengthscales x 10 dimensionalities")
-    p.add_argument('--seed', type=int, default=0)
     p.add_argument('--starts', type=int, default=None, help='Stress starts R (default 20)')
     p.add_argument('--max-iter', dest='max_iter', type=int, default=None,
                    help='GPLVM iterations of the better-optima fits (default 2000)')
@@ -341,6 +340,4 @@ def add_commands(subparsers):
                    help='synthetic data sets of the better-optima fits (default 6)')
     p.add_argument('--no-optima', dest='no_optima', action='store_true',
                    help='skip the GPLVM fits')
-    p.add_argument('--json', default=None, help='also write the result to this file')
-    p.add_argument('--figures', default=None, help='directory for PNG figures')
     p.set_defaults(func=run)
