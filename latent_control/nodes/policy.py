@@ -56,8 +56,9 @@ point and velocity),
 ``task`` (``bimanual_arms`` | ``bimanual_hands`` | ``lwr_plane``), ``value_path``,
 ``max_variance`` and ``variance_relative`` (as the model node's), ``encoder``,
 ``model_status_topic``, ``threads``, ``trigger`` (``timer`` | ``latent_state``), and
-the TD(0) settings ``episodes``, ``steps``, ``trials``, ``alpha``, ``gamma``, ``beta``, ``dt`` (0: the task's value), ``seed``,
-``tracking`` (``perfect`` | ``first_order``).
+the TD(0) settings ``episodes``, ``steps``, ``trials``, ``alpha``, ``gamma``,
+``beta``, ``dt`` (0: the task's value), ``seed``, ``tracking`` (``perfect`` |
+``first_order``).
 
 """
 
