@@ -77,6 +77,32 @@ def _check_sequences(sequences, n_points):
     return seq
 
 
+def _check_scale(scale):
+    """Validate the ``scale`` option ('unit' or None) of :func:`mds` and :func:`isomap`."""
+    if scale not in ('unit', None):
+        raise ValueError(f"scale must be 'unit' or None, got {scale!r}")
+
+
+def _unit_rms(Z):
+    """
+    Rescale latent configurations to a root-mean-square coordinate of 1.
+
+    Parameters
+    ----------
+    Z : ndarray, shape (..., N, Q)
+        One configuration or a stack of them.
+
+    Returns
+    -------
+    ndarray, shape (..., N, Q)
+        Every (N, Q) configuration divided by its RMS over all its coordinates
+        (left as it is when that RMS is zero).
+
+    """
+    rms = np.sqrt(np.mean(Z ** 2, axis=(-2, -1), keepdims=True))
+    return Z / np.where(rms > 0, rms, 1.0)
+
+
 def pca(Y, latent_dim, *, centre=True, eps=1e-12):
     """
     Probabilistic-PCA latent points with unit std per dimension (appendix A).
@@ -779,8 +805,7 @@ def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, scale='unit', n_starts=None
         raise ValueError(f'n_starts must be a positive int, got {n_starts!r}')
     if select not in ('stress', 'likelihood'):
         raise ValueError(f"select must be 'stress' or 'likelihood', got {select!r}")
-    if scale not in ('unit', None):
-        raise ValueError(f"scale must be 'unit' or None, got {scale!r}")
+    _check_scale(scale)
     d, w = mds_dissimilarities(Y, lengthscale=lengthscale)
     n_points = Y.shape[0]
     if not np.any(w):
@@ -790,8 +815,7 @@ def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, scale='unit', n_starts=None
                                      max_iter=max_iter, tol=tol, batch=batch,
                                      classical_start=bool(classical_start))
     if scale == 'unit':
-        rms = np.sqrt(np.mean(Zs ** 2, axis=(1, 2)))
-        Zs = Zs / np.where(rms > 0, rms, 1.0)[:, None, None]
+        Zs = _unit_rms(Zs)
     scores = None
     if select == 'stress':
         best = int(np.argmin(stresses))
@@ -964,8 +988,7 @@ def isomap(Y, latent_dim, *, n_neighbors=None, scale='unit', score=None, kernel=
     """
     Y, latent_dim = _check_data(Y, latent_dim)
     n_points = Y.shape[0]
-    if scale not in ('unit', None):
-        raise ValueError(f"scale must be 'unit' or None, got {scale!r}")
+    _check_scale(scale)
     if n_neighbors is None:
         candidates = [k for k in DEFAULT_NEIGHBOURS if k < n_points] or [n_points - 1]
     elif isinstance(n_neighbors, numbers.Integral) and not isinstance(n_neighbors, bool):
@@ -989,9 +1012,7 @@ def isomap(Y, latent_dim, *, n_neighbors=None, scale='unit', score=None, kernel=
         G, n_comp = geodesic_distances(Y, k)
         Z = classical_mds(G ** 2, latent_dim)
         if scale == 'unit':
-            rms = np.sqrt(np.mean(Z ** 2))
-            if rms > 0:
-                Z = Z / rms
+            Z = _unit_rms(Z)
         value = scorer(Z) if scorer is not None else 0.0
         record.append({'k': k, 'score': float(value), 'components': int(n_comp)})
         if best is None or value > best[0]:
