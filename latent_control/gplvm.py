@@ -1156,21 +1156,13 @@ class GPLVM:
         self
 
         """
-        if isinstance(max_iter, bool) or not isinstance(max_iter, numbers.Integral) \
-                or max_iter < 0:
-            raise ValueError(f'max_iter must be a non-negative int, got {max_iter!r}')
-        Yraw, Yn, mean, scale, sequences = self._prepare(Y, sequences)
+        data = self._fit_data(Y, sequences, max_iter)
         if isinstance(self.init, str) and self.init == 'best':
-            return self._fit_best(Y, sequences, max_iter, max_fun)
+            return self._fit_best(Y, data[3], max_iter, max_fun)
         t0 = time.perf_counter()
-        self.mean_, self.scale_ = mean, scale
-        self.sequences_ = sequences
-        self._Yn = Yn
-        N, D = Yn.shape
+        Yn, sequences = self._store_fit_data(*data)
         self._Yeff = effective_outputs(Yn)
-        init = self.init
-        self.init_used_ = init if isinstance(init, str) else 'array'
-        Z0, lat0 = self._initial_point(init, Yn, sequences)
+        Z0, lat0 = self._initial_point(self.init, Yn, sequences)
         self._theta0 = self.kernel.to_log()
         self._free = self._free_mask()
         self._floor = np.zeros(4)
@@ -1212,6 +1204,26 @@ class GPLVM:
         self._finalise()
         self.fit_time_ = time.perf_counter() - t0
         return self
+
+    def _fit_data(self, Y, sequences, max_iter):
+        """Check ``max_iter`` and the data; return (Yn, mean, scale, sequences)."""
+        if isinstance(max_iter, bool) or not isinstance(max_iter, numbers.Integral) \
+                or max_iter < 0:
+            raise ValueError(f'max_iter must be a non-negative int, got {max_iter!r}')
+        _, Yn, mean, scale, sequences = self._prepare(Y, sequences)
+        self._check_fit_data(Yn)
+        return Yn, mean, scale, sequences
+
+    def _check_fit_data(self, Yn):
+        """Refuse data the model cannot fit (hook; the exact model takes any)."""
+
+    def _store_fit_data(self, Yn, mean, scale, sequences):
+        """Record the normalisation, data and initialisation of a fit; return (Yn, seq)."""
+        self.mean_, self.scale_ = mean, scale
+        self.sequences_ = sequences
+        self._Yn = Yn
+        self.init_used_ = self.init if isinstance(self.init, str) else 'array'
+        return Yn, sequences
 
     def _fit_best(self, Y, sequences, max_iter, max_fun):
         best = None
@@ -1260,6 +1272,7 @@ class GPLVM:
         self._Kinv = Kinv
         self._alpha = alpha                        # K^-1 Yn (N, D)
         self._alpha_y = alpha * self.scale_        # in Y units
+        self._mean_y = self.mean_ + p.bias * self._alpha_y.sum(axis=0)
         self._half_inv_l2 = -0.5 / p.lengthscale ** 2
         self._kss = p.variance + p.bias
         self._Zsq = np.einsum('ij,ij->i', self.latent_, self.latent_)
@@ -1390,15 +1403,32 @@ class GPLVM:
         z = np.asarray(z, dtype=float)
         if z.shape != (self.latent_dim,):
             raise ValueError(f'z must have shape (Q,) = ({self.latent_dim},), got {z.shape}')
-        kse = self._kstar(z[None, :])[0]
+        B = self._basis_points()
+        kse = np.ravel(self._kse_basis(z[None, :]))
         ks = kse + self.kernel_.bias
-        dk = (kse * (2.0 * self._half_inv_l2))[:, None] * (z[None, :] - self.latent_)
-        mean = ks @ self._alpha_y + self.mean_
-        v = self._Kinv @ ks
+        dk = (kse * (2.0 * self._half_inv_l2))[:, None] * (z[None, :] - B)
+        mean = kse @ self._alpha_y + self._mean_y
+        v = self._apply_var_matrix(ks)
         var = float(self._kss - ks @ v)
         dmean = self._alpha_y.T @ dk
         dvar = -2.0 * (v @ dk)
         return mean, max(var, 0.0), dmean, dvar
+
+    # hooks of decode_with_grad (the sparse model predicts from its inducing inputs)
+    def _basis_points(self):
+        """Points the predictor's kernel rows refer to (the training latent points)."""
+        return self.latent_
+
+    def _kse_basis(self, Z):
+        """SE part of the kernel between Z (M, Q) and the basis points."""
+        return self._kstar(Z).T
+
+    def _apply_var_matrix(self, ks):
+        """``K^-1 ks`` for one kernel row ks (N,) (two triangular products)."""
+        if self._Lk is None:
+            return self._Kinv @ ks
+        w = blas.dtrmv(self._Lk, ks, trans=1, lower=1)
+        return blas.dtrmv(self._Lk, w, lower=1, overwrite_x=1)
 
     def predict_normalised(self, Z):
         """Return the predictive mean (M, D) in normalised units and var (M,)."""

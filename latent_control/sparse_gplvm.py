@@ -779,42 +779,16 @@ class SparseGPLVM(GPLVM):
         """
         Fit latent points, inducing inputs and hyperparameters (bound maximisation).
 
-        Parameters
-        ----------
-        Y : array (N, D)
-            Postures (joint angles, rad); N >= 3, D > latent_dim, finite.
-        sequences : array (N,) of int, optional
-            Sequence id of each row.
-        max_iter : int
-            Maximum L-BFGS-B iterations (0: evaluated at the initial point).
-        max_fun : int, optional
-            Maximum objective evaluations (default ``max(15000, 2 max_iter)``).
-
-        Returns
-        -------
-        self
-
+        Arguments and return value as :meth:`latent_control.gplvm.GPLVM.fit` (``Y``
+        (N, D), ``sequences`` (N,) or None, ``max_iter``, ``max_fun``; returns self).
         """
-        if isinstance(max_iter, bool) or not isinstance(max_iter, numbers.Integral) \
-                or max_iter < 0:
-            raise ValueError(f'max_iter must be a non-negative int, got {max_iter!r}')
-        Yraw, Yn, mean, scale, sequences = self._prepare(Y, sequences)
-        N = Yn.shape[0]
-        dense = (self.init in ('mds', 'isomap', 'best')) if isinstance(self.init, str) \
-            else False
-        if dense and N > self.max_dense_init:
-            raise ValueError(f'init={self.init!r} needs N x N matrices; N = {N} exceeds '
-                             f"max_dense_init = {self.max_dense_init}: use init='pca'")
+        data = self._fit_data(Y, sequences, max_iter)
         if isinstance(self.init, str) and self.init == 'best':
-            return self._fit_best(Y, sequences, max_iter, max_fun)
+            return self._fit_best(Y, data[3], max_iter, max_fun)
         t0 = time.perf_counter()
-        self.mean_, self.scale_ = mean, scale
-        self.sequences_ = sequences
-        self._Yn = Yn
+        Yn, sequences = self._store_fit_data(*data)
         self._YYT = None
-        init = self.init
-        self.init_used_ = init if isinstance(init, str) else 'array'
-        Z0, lat0 = self._initial_point(init, Yn, sequences)
+        Z0, lat0 = self._initial_point(self.init, Yn, sequences)
         U0 = self._initial_inducing(Z0)
         self._U0 = U0
         self._ws = BoundWorkspace(Yn, U0.shape[0], self.latent_dim)
@@ -854,6 +828,15 @@ class SparseGPLVM(GPLVM):
         self._finalise()
         self.fit_time_ = time.perf_counter() - t0
         return self
+
+    def _check_fit_data(self, Yn):
+        """Refuse the N x N initialisations (mds, isomap, best) above max_dense_init."""
+        N = Yn.shape[0]
+        dense = (self.init in ('mds', 'isomap', 'best')) if isinstance(self.init, str) \
+            else False
+        if dense and N > self.max_dense_init:
+            raise ValueError(f'init={self.init!r} needs N x N matrices; N = {N} exceeds '
+                             f"max_dense_init = {self.max_dense_init}: use init='pca'")
 
     def _initial_inducing(self, Z0):
         Q = self.latent_dim
@@ -943,37 +926,18 @@ class SparseGPLVM(GPLVM):
         mean += self._mean_y
         return mean, self._var(kse)
 
-    def decode_with_grad(self, z):
-        """
-        Predictive mean and variance at one latent point with their gradients.
+    # hooks of GPLVM.decode_with_grad: the predictor's basis is the inducing inputs
+    def _basis_points(self):
+        """Return the inducing inputs U (M, Q)."""
+        return self._U
 
-        Parameters
-        ----------
-        z : array (Q,)
-            One latent point.
+    def _kse_basis(self, Z):
+        """SE part of k(Z, U), (M*, M)."""
+        return self._kse_u(Z)
 
-        Returns
-        -------
-        mean : array (D,)
-            Posture in Y units.
-        var : float
-            Predictive variance (normalised units).
-        dmean : array (D, Q)
-            d mean / d z (Y units per latent unit).
-        dvar : array (Q,)
-
-        """
-        self._check_fitted()
-        z = np.asarray(z, dtype=float)
-        if z.shape != (self.latent_dim,):
-            raise ValueError(f'z must have shape (Q,) = ({self.latent_dim},), got {z.shape}')
-        kse = self._kse_u(z[None, :])[0]
-        ks = kse + self.kernel_.bias
-        dk = (kse * (2.0 * self._half_inv_l2))[:, None] * (z[None, :] - self._U)
-        mean = kse @ self._alpha_y + self._mean_y
-        v = self._C @ ks
-        var = float(self._kss - ks @ v)
-        return mean, max(var, 0.0), self._alpha_y.T @ dk, -2.0 * (v @ dk)
+    def _apply_var_matrix(self, ks):
+        """``C ks`` for one kernel row ks (M,) (predictive variance ``k** - ks C ks``)."""
+        return self._C @ ks
 
     def predict_normalised(self, Z):
         """Return the predictive mean (M, D) in normalised units and var (M,)."""
