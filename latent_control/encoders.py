@@ -41,7 +41,7 @@ arrays)``.
 """
 
 from latent_control.gplvm import cholesky_inverse, gp_neg_log_likelihood
-from latent_control.kernels import kernel_matrix, KernelParams, sq_dist
+from latent_control.kernels import kernel_matrix, KernelParams, se_rows, sq_dist
 import numpy as np
 from scipy.optimize import minimize
 from scipy.spatial import cKDTree
@@ -171,14 +171,7 @@ class GPEncoder:
 
         """
         Yn = _as_batch(Yn, self.X.shape[1])
-        d2 = Yn @ self._Xt
-        d2 *= -2.0
-        d2 += self._Xsq
-        d2 += np.einsum('ij,ij->i', Yn, Yn)[:, None]
-        np.maximum(d2, 0.0, out=d2)
-        d2 *= self._c
-        np.exp(d2, out=d2)
-        out = d2 @ self._alpha_v
+        out = se_rows(Yn, self._Xt, self._Xsq, self._c) @ self._alpha_v
         out += self._bias_term
         return out
 
@@ -289,14 +282,7 @@ class MLEncoder:
 
     def _kse_unit(self, Zc):
         """Unit-variance SE kernel (M, N) between Zc (M, Q) and the training points."""
-        d2 = Zc @ self._Zt
-        d2 *= -2.0
-        d2 += self._Zsq
-        d2 += np.einsum('ij,ij->i', Zc, Zc)[:, None]
-        np.maximum(d2, 0.0, out=d2)
-        d2 *= -0.5 * self._il2
-        np.exp(d2, out=d2)
-        return d2
+        return se_rows(Zc, self._Zt, self._Zsq, -0.5 * self._il2)
 
     def _mean_jac(self, Zc):
         """Normalised predictive mean (M, D) and its Jacobian (M, D, Q) at Zc (M, Q)."""

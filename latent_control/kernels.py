@@ -26,6 +26,9 @@ Functional core (all arrays numpy, shapes in the docstrings):
   (N, M) ``G = df/dK`` (noise gradient is 0).
 - ``se_grad_input(z, B, params, kse=None)`` -> (M, Q) derivative of the (M,)
   vector ``k(z, B)`` w.r.t. the single point ``z`` (Q,).
+- ``se_rows(A, Bt, Bsq, neg_half_inv_l2)`` -> (M, N) unit-variance SE rows from
+  new points A to a fixed set B given by ``B.T`` and its squared norms (the
+  prediction / encoding hot path, in place after one GEMM).
 
 Everything is pure numpy; nothing here allocates more than a few (N, M) arrays.
 """
@@ -36,7 +39,7 @@ import numpy as np
 
 __all__ = [
     'KernelParams', 'sq_dist', 'se', 'kernel_matrix', 'cross_kernel', 'kernel_grads',
-    'cross_kernel_grads', 'se_grad_input',
+    'cross_kernel_grads', 'se_grad_input', 'se_rows',
 ]
 
 
@@ -76,6 +79,37 @@ def sq_dist(A, B=None):
     if same:
         np.fill_diagonal(D2, 0.0)
     return D2
+
+
+def se_rows(A, Bt, Bsq, neg_half_inv_l2):
+    """
+    Unit-variance SE kernel rows ``exp(-|a_i - b_j|^2 / (2 l^2))`` to a fixed set.
+
+    Parameters
+    ----------
+    A : array (M, Q)
+        New points (rows).
+    Bt : array (Q, N)
+        The fixed points, transposed (C-contiguous for speed).
+    Bsq : array (N,)
+        Their squared norms ``|b_j|^2``.
+    neg_half_inv_l2 : float
+        ``-1 / (2 l^2)``.
+
+    Returns
+    -------
+    K : array (M, N)
+        C-ordered, freshly allocated (callers may scale it in place).
+
+    """
+    d2 = A @ Bt
+    d2 *= -2.0
+    d2 += Bsq
+    d2 += np.einsum('ij,ij->i', A, A)[:, None]
+    np.maximum(d2, 0.0, out=d2)
+    d2 *= neg_half_inv_l2
+    np.exp(d2, out=d2)
+    return d2
 
 
 def se(A, B, variance, lengthscale):

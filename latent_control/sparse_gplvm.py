@@ -38,7 +38,7 @@ import numbers
 import time
 
 from latent_control.gplvm import _inv_lengthscale_prior, GPLVM
-from latent_control.kernels import cross_kernel, KernelParams, se
+from latent_control.kernels import cross_kernel, KernelParams, se, se_rows
 import numpy as np
 from scipy.linalg import cholesky, LinAlgError, solve_triangular
 from scipy.linalg.lapack import dpotrf, dtrtri
@@ -876,6 +876,7 @@ class SparseGPLVM(GPLVM):
         self._alpha_y = post.alpha * self.scale_   # Y units
         self._C = post.C
         self._U = post.U
+        self._Ut = np.ascontiguousarray(post.U.T)
         self._Usq = np.einsum('ij,ij->i', post.U, post.U)
         self._half_inv_l2 = -0.5 / p.lengthscale ** 2
         self._kss = p.variance + p.bias
@@ -885,13 +886,7 @@ class SparseGPLVM(GPLVM):
     # ------------------------------------------------------------------ decoding
     def _kse_u(self, Z):
         """SE part of k(Z, U), (M*, M)."""
-        d2 = Z @ self._U.T
-        d2 *= -2.0
-        d2 += self._Usq
-        d2 += np.einsum('ij,ij->i', Z, Z)[:, None]
-        np.maximum(d2, 0.0, out=d2)
-        d2 *= self._half_inv_l2
-        np.exp(d2, out=d2)
+        d2 = se_rows(Z, self._Ut, self._Usq, self._half_inv_l2)
         d2 *= self.kernel_.variance
         return d2
 

@@ -110,3 +110,12 @@ def test_shape_errors():
         sq_dist(np.zeros((3, 2)), np.zeros((3, 3)))
     with pytest.raises(ValueError, match='2-D'):
         sq_dist(np.zeros(3))
+
+
+def test_se_rows_matches_se():
+    from latent_control.kernels import se, se_rows
+    rng = np.random.default_rng(7)
+    A, B = rng.standard_normal((5, 3)), rng.standard_normal((9, 3))
+    K = se_rows(A, np.ascontiguousarray(B.T), np.sum(B ** 2, axis=1), -0.5 / 1.3 ** 2)
+    np.testing.assert_allclose(K, se(A, B, 1.0, 1.3), rtol=1e-12, atol=1e-15)
+    assert K.flags['C_CONTIGUOUS'] and K.shape == (5, 9)
