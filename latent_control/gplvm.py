@@ -1273,6 +1273,7 @@ class GPLVM:
         self._alpha = alpha                        # K^-1 Yn (N, D)
         self._alpha_y = alpha * self.scale_        # in Y units
         self._mean_y = self.mean_ + p.bias * self._alpha_y.sum(axis=0)
+        self._mean_n = p.bias * alpha.sum(axis=0)
         self._half_inv_l2 = -0.5 / p.lengthscale ** 2
         self._kss = p.variance + p.bias
         self._Zsq = np.einsum('ij,ij->i', self.latent_, self.latent_)
@@ -1344,17 +1345,21 @@ class GPLVM:
             Predicted postures in the units of Y (M = 1 for a single point).
         var : array (M,)
             Predictive variance ``k(z, z) - k_*^T K^-1 k_*`` (normalised units, shared
-            by every output dimension; excludes the white noise).
+            by every output dimension; excludes the white noise). The sparse model
+            (same method) gives ``k(z, z) - k(z, U) C k(U, z)``.
 
         """
         self._check_fitted()
         Z = self._latent_2d(Z)
-        ks = self._kstar(Z)
-        ks += self.kernel_.bias
-        mean = ks @ self._alpha_y
-        mean += self.mean_
-        var = self._variance(ks)
-        return mean, var
+        kse = self._kse_basis(Z)
+        mean = kse @ self._alpha_y
+        mean += self._mean_y
+        return mean, self._var(kse)
+
+    def _var(self, kse):
+        """Predictive variance (M,) from SE rows kse (M, N) (overwrites kse)."""
+        kse += self.kernel_.bias
+        return self._variance(kse)
 
     def _variance(self, ks):
         """``k** - k*^T K^-1 k*`` for rows ks (M, N) of SE + bias (may overwrite ks)."""
@@ -1420,8 +1425,8 @@ class GPLVM:
         return self.latent_
 
     def _kse_basis(self, Z):
-        """SE part of the kernel between Z (M, Q) and the basis points."""
-        return self._kstar(Z).T
+        """SE part (M, N) of the kernel between Z (M, Q) and the basis points."""
+        return self._kstar(Z)
 
     def _apply_var_matrix(self, ks):
         """``K^-1 ks`` for one kernel row ks (N,) (two triangular products)."""
@@ -1434,10 +1439,8 @@ class GPLVM:
         """Return the predictive mean (M, D) in normalised units and var (M,)."""
         self._check_fitted()
         Z = self._latent_2d(Z)
-        ks = self._kstar(Z)
-        ks += self.kernel_.bias
-        mean = ks @ self._alpha
-        return mean, self._variance(ks)
+        kse = self._kse_basis(Z)
+        return kse @ self._alpha + self._mean_n, self._var(kse)
 
     # ------------------------------------------------------------------ encoding
     def encoder(self, method='gp'):

@@ -896,32 +896,8 @@ class SparseGPLVM(GPLVM):
         np.maximum(var, 0.0, out=var)
         return var
 
-    def decode(self, Z):
-        """
-        Predictive mean and variance at latent points.
-
-        Parameters
-        ----------
-        Z : array (Q,) or (M, Q)
-            Latent point(s).
-
-        Returns
-        -------
-        mean : array (M, D)
-            Postures in the units of Y: ``k(z, U) alpha`` de-normalised.
-        var : array (M,)
-            ``k(z, z) - k(z, U) C k(U, z)`` (normalised units, noise-free latent
-            function; see :class:`SparsePosterior`).
-
-        """
-        self._check_fitted()
-        Z = self._latent_2d(Z)
-        kse = self._kse_u(Z)
-        mean = kse @ self._alpha_y
-        mean += self._mean_y
-        return mean, self._var(kse)
-
-    # hooks of GPLVM.decode_with_grad: the predictor's basis is the inducing inputs
+    # hooks of GPLVM.decode / decode_with_grad / predict_normalised: the predictor's
+    # basis is the inducing inputs
     def _basis_points(self):
         """Return the inducing inputs U (M, Q)."""
         return self._U
@@ -933,13 +909,6 @@ class SparseGPLVM(GPLVM):
     def _apply_var_matrix(self, ks):
         """``C ks`` for one kernel row ks (M,) (predictive variance ``k** - ks C ks``)."""
         return self._C @ ks
-
-    def predict_normalised(self, Z):
-        """Return the predictive mean (M, D) in normalised units and var (M,)."""
-        self._check_fitted()
-        Z = self._latent_2d(Z)
-        kse = self._kse_u(Z)
-        return kse @ self._alpha + self._mean_n, self._var(kse)
 
     # ------------------------------------------------------------------ encoding
     def _encoder_subset(self):
