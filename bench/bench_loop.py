@@ -39,10 +39,9 @@ import time
 for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
     os.environ.setdefault(_var, '1')
 
-from latent_control.waiting import wait_until  # noqa: E402
 import numpy as np  # noqa: E402
 from ros_bench import client, cpu_seconds, Graph, percentiles, save_model, \
-    stamp_ns  # noqa: E402
+    stamp_ns, start_policy  # noqa: E402
 
 
 def fit_model(path, kind):
@@ -127,18 +126,7 @@ def run_loop(work, rate, seconds, kind, profile_dir=None):
                 cmd_t.append(time.monotonic())
 
         probe.node.create_subscription(JointState, 'joint_command', on_command, COMMAND_QOS)
-        latent_seen = []
-        sub = probe.node.create_subscription(JointState, 'latent_state',
-                                             lambda m: latent_seen.append(1), 10)
-        wait_until(lambda: len(latent_seen) > 10, 60, 'latent_state from the model')
-        probe.node.destroy_subscription(sub)
-        ok, message, deadline = False, '', time.monotonic() + 30
-        while not ok and time.monotonic() < deadline:
-            ok, message = probe.call_trigger('/policy/start')
-            if not ok:
-                time.sleep(0.2)
-        if not ok:
-            raise RuntimeError(f'policy/start failed: {message}')
+        start_policy(probe, timeout=60.0)
         counter = subprocess.Popen(
             [sys.executable, os.path.abspath(__file__), '--count', str(graph.lease.domain_id),
              str(seconds), '2.0'], stdout=subprocess.PIPE, text=True, env=graph.env)

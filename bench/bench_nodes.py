@@ -33,7 +33,7 @@ for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
 from latent_control.waiting import wait_until  # noqa: E402
 import numpy as np  # noqa: E402
 from ros_bench import client as make_client, cpu_seconds, Graph, percentiles, rss_kb, \
-    save_model, stamp_ns  # noqa: E402
+    save_model, stamp_ns, start_policy  # noqa: E402
 
 
 def _fit_model(path, task):
@@ -224,18 +224,7 @@ def bench_loop(work, rate, seconds):
                 stamps.append(time.monotonic())
 
         client.node.create_subscription(JointState, 'joint_command', on_command, 100)
-        latent_seen = []
-        client.node.create_subscription(JointState, 'latent_state',
-                                        lambda m: latent_seen.append(1), 10)
-        wait_until(lambda: len(latent_seen) > 10, 30, 'latent_state from the model')
-        ok, message = False, ''
-        deadline = time.monotonic() + 20
-        while not ok and time.monotonic() < deadline:
-            ok, message = client.call_trigger('/policy/start')
-            if not ok:
-                time.sleep(0.2)
-        if not ok:
-            raise RuntimeError(f'policy/start failed: {message}')
+        start_policy(client)
         time.sleep(1.0)
         with lock:
             lat.clear()

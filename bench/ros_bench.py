@@ -107,6 +107,35 @@ def save_model(model, path, demos):
     return demos
 
 
+def start_policy(probe, timeout=30.0):
+    """
+    Wait until ``latent_state`` flows, then call ``/policy/start`` until it succeeds.
+
+    Parameters
+    ----------
+    probe : latent_control.nodes.background.BackgroundNode
+        The bench's node.
+    timeout : float
+        Seconds for each of the two waits.
+
+    """
+    import time
+    from latent_control.waiting import wait_until
+    from sensor_msgs.msg import JointState
+    seen = []
+    sub = probe.node.create_subscription(JointState, 'latent_state',
+                                         lambda _m: seen.append(1), 10)
+    wait_until(lambda: len(seen) > 10, timeout, 'latent_state from the model')
+    probe.node.destroy_subscription(sub)
+    ok, message, deadline = False, '', time.monotonic() + timeout
+    while not ok and time.monotonic() < deadline:
+        ok, message = probe.call_trigger('/policy/start')
+        if not ok:
+            time.sleep(0.2)
+    if not ok:
+        raise RuntimeError(f'policy/start failed: {message}')
+
+
 def client(domain_id, name):
     """Return a :class:`latent_control.nodes.background.BackgroundNode` in the domain."""
     from latent_control.nodes.background import BackgroundNode
