@@ -87,13 +87,21 @@ class GPEncoder:
         below by the median nearest-neighbour distance of X (shorter ones map
         everything between the training postures to the bias, i.e. a constant) and
         above by 10 times its initial value. With these bounds the maximum
-        training-posture error is 0.09 and 0.02 there.
+        training-posture error is 0.09 and 0.04 there.
+    fit_points : int
+        The hyperparameters are fitted on at most this many evenly spaced training
+        postures (default 400; the regression itself uses all of them). The fit is
+        O(N^3) per iteration: lwr_position (N = 720) took 10.7 s on all postures, 1.0 s
+        on 400.
 
     """
 
     def __init__(self, X, Z, *, kernel=None, fit_hyperparameters=True, max_iter=200,
-                 max_noise=1e-4, _alpha=None):
+                 max_noise=1e-4, fit_points=400, _alpha=None):
         self.max_noise = float(max_noise)
+        self.fit_points = int(fit_points)
+        if self.fit_points < 3:
+            raise ValueError(f'fit_points must be >= 3, got {fit_points!r}')
         self.X = np.asarray(X, dtype=float)
         self.Z = np.asarray(Z, dtype=float)
         if self.X.ndim != 2 or self.Z.ndim != 2 or len(self.X) != len(self.Z):
@@ -118,10 +126,13 @@ class GPEncoder:
     def _fit(self, kernel, max_iter):
         """Maximise the marginal likelihood from a few lengthscales; keep the best."""
         X, Z = self.X, self.Z
+        N = len(X)
+        sub = np.unique(np.linspace(0, N - 1, min(N, self.fit_points)).round().astype(int))
+        Xf, Zf = X[sub], Z[sub]
 
         def fun(theta):
             try:
-                nll, _, dlog, _ = gp_neg_log_likelihood(X, KernelParams.from_log(theta), Z)
+                nll, _, dlog, _ = gp_neg_log_likelihood(Xf, KernelParams.from_log(theta), Zf)
             except np.linalg.LinAlgError:
                 return 1e300, np.zeros(4)
             if not np.isfinite(nll):
