@@ -23,6 +23,7 @@ import sys
 import threading
 import time
 
+from latent_control.waiting import wait_until
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -36,26 +37,6 @@ FAST_DISCOVERY_PROFILE = REPO_ROOT / 'config' / 'fastdds_fast_discovery.xml'
 # Best effort matches both best-effort and reliable publishers, so it is the default
 # for subscriptions made by tests; pass a reliable QoS to assert that nothing is lost.
 DEFAULT_SUB_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
-
-
-def wait_until(predicate, timeout, what, period=0.01):
-    """
-    Poll ``predicate()`` until it is truthy; raise ``TimeoutError`` naming ``what``.
-
-    Returns
-    -------
-    object
-        The first truthy value of ``predicate()``.
-
-    """
-    deadline = time.monotonic() + timeout
-    while True:
-        value = predicate()
-        if value:
-            return value
-        if time.monotonic() > deadline:
-            raise TimeoutError(f'timed out after {timeout:.1f} s waiting for {what}')
-        time.sleep(period)
 
 
 class Collector:
