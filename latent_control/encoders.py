@@ -233,18 +233,30 @@ class MLEncoder:
         1e-8).
     retry_noise : float
         Relative part: the threshold is ``retry_tol + retry_noise * noise`` with the
-        model's white-noise variance (normalised units; default 4). A noisy posture
-        keeps a residual of about the noise variance at its optimum; with the
-        absolute 1e-8 alone every noisy posture was retried (lwr_position, N = 720,
-        fitted and tested with 0.01 joint-std noise: 4.1 ms per posture in a batch
-        of 40 and 8.6 ms for one; with the relative threshold 0.09 ms and 0.7 ms,
-        the same latent points). Local optima leave residuals far above the noise.
+        model's white-noise variance (normalised units; default 0). A noisy posture
+        keeps a residual of about the noise variance at its optimum, so with a
+        purely absolute threshold every noisy posture is retried; the retries are
+        therefore cheap (``grid_refine``). Measured (lwr_position, N = 720, fitted
+        and tested with 0.01 joint-std noise; per posture in a batch of 40 / one
+        posture): all 64 grid starts 5.2 / 7.9 ms; ``grid_refine = 4`` 0.53 / 2.5 ms;
+        with ``retry_noise = 4`` as well 0.08 / 0.6 ms, the same latent points. But
+        decoded postures can sit in local optima whose residual is below the noise
+        (bimanual_arms, noise 1.3e-7: residuals 1.5e-8 - 3.8e-8): with
+        ``retry_noise = 4`` 0.6 % of 500 decoded samples near the data kept a
+        latent nMSE up to 0.017, with 0 none above 1e-22. Hence the default 0;
+        set it for noisy inputs when speed matters more than exact preimages.
     grid_starts : int
-        Points still above ``retry_tol`` after the retry are solved once more from a
+        Points still above the threshold after the retry are solved once more from a
         regular grid over the latent box of the data with about ``grid_starts``
-        points (default 64, i.e. 8 x 8 in 2-D; 0 disables). Decoded latent samples
+        points (default 64, i.e. 8 x 8 in 2-D; 0 disables), started from the
+        ``grid_refine`` grid points whose predicted postures lie nearest. Decoded latent samples
         then find their exact preimage even where the latent manifold folds back
         near another training posture.
+    grid_refine : int
+        Number of grid points refined per point (default 4): those whose predicted
+        postures lie nearest to the posture (one cached decode of the grid).
+        ``grid_starts`` refines all of them (the behaviour before; models saved
+        then load that way); 4 gave the same accuracy on the bimanual_arms test.
     start_encoder : object, optional
         An encoder (e.g. the model's ``GPEncoder``) whose estimate joins the retry
         starts; the GPLVM passes its ``gp`` encoder.
@@ -252,8 +264,9 @@ class MLEncoder:
     """
 
     def __init__(self, Z, Yn, alpha, Kinv, kernel, *, max_iter=60, tol=1e-10, n_starts=1,
-                 retry_starts=8, retry_tol=1e-8, retry_noise=4.0, grid_starts=64,
-                 start_encoder=None):
+                 retry_starts=8, retry_tol=1e-8, retry_noise=0.0, grid_starts=64,
+                 grid_refine=4, start_encoder=None):
+        self.grid_refine = max(1, int(grid_refine))
         self.Z = np.asarray(Z, dtype=float)
         self.Yn = np.asarray(Yn, dtype=float)
         self.alpha = np.asarray(alpha, dtype=float)
@@ -352,6 +365,20 @@ class MLEncoder:
             active = active[~done]
         return Zc, cost
 
+    def _grid_starts(self, Yn):
+        """Return the ``grid_refine`` grid points (M, k, Q) decoding nearest to Yn (M, D)."""
+        cached = getattr(self, '_grid_cache', None)
+        if cached is None or cached[0] is not self._grid:
+            mu = self._mean(self._grid)
+            cached = (self._grid, np.ascontiguousarray(mu.T), np.einsum('ij,ij->i', mu, mu))
+            self._grid_cache = cached
+        grid, mut, musq = cached
+        k = min(self.grid_refine, len(grid))
+        d2 = musq - 2.0 * (Yn @ mut)                    # |y - mu_g|^2 up to |y|^2
+        best = np.argpartition(d2, k - 1, axis=1)[:, :k] if k < len(grid) else \
+            np.broadcast_to(np.arange(len(grid)), d2.shape)
+        return grid[best]
+
     def _best_of(self, Yn, starts):
         """Solve from every start (M, k, Q); return the best point and residual per row."""
         M, k, Q = starts.shape
@@ -408,8 +435,7 @@ class MLEncoder:
         if len(self._grid) and z0 is None:
             redo = np.flatnonzero(res / D > self.retry_threshold_)
             if redo.size:
-                grid = np.broadcast_to(self._grid, (redo.size,) + self._grid.shape)
-                Zr, rr = self._best_of(Yn[redo], grid)
+                Zr, rr = self._best_of(Yn[redo], self._grid_starts(Yn[redo]))
                 better = rr < res[redo]
                 Zout[redo[better]] = Zr[better]
                 res[redo[better]] = rr[better]
@@ -426,7 +452,7 @@ class MLEncoder:
         return ({'type': 'MLEncoder', 'max_iter': self.max_iter, 'tol': self.tol,
                  'n_starts': self.n_starts, 'retry_starts': self.retry_starts,
                  'retry_tol': self.retry_tol, 'retry_noise': self.retry_noise,
-                 'grid_starts': self.grid_starts,
+                 'grid_starts': self.grid_starts, 'grid_refine': self.grid_refine,
                  'gp_start': self.start_encoder is not None}, {})
 
 
@@ -616,7 +642,8 @@ def encoder_from_state(method, model, header, arrays):
                               retry_starts=header['retry_starts'],
                               retry_tol=header['retry_tol'],
                               retry_noise=header.get('retry_noise', 0.0),
-                              grid_starts=header['grid_starts'])
+                              grid_starts=header['grid_starts'],
+                              grid_refine=header.get('grid_refine', header['grid_starts']))
     if kind == 'LLEncoder':
         return LLEncoder(model._Yn, model.latent_, k=header['k'], reg=header['reg'])
     raise ValueError(f'unknown encoder type {kind!r} for method {method!r}')

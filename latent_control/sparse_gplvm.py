@@ -556,8 +556,7 @@ def _sparse_ml_encoder_class():
                     self._retry(Yn, Z, res, redo, more)
                 redo = np.flatnonzero(res / D > self.retry_threshold_)
                 if redo.size and len(self._grid):
-                    grid = np.broadcast_to(self._grid, (redo.size,) + self._grid.shape)
-                    self._retry(Yn, Z, res, redo, grid)
+                    self._retry(Yn, Z, res, redo, self._grid_starts(Yn[redo]))
             self.last_residual_ = res / D
             _, var = self.posterior.predict(Z)
             self.last_objective_ = res / (2.0 * np.maximum(var, 1e-300))
@@ -1004,7 +1003,7 @@ class SparseGPLVM(GPLVM):
                 use_gp_start=h.get('gp_start', True), max_iter=h['max_iter'],
                 tol=h['tol'], n_starts=h['n_starts'], retry_starts=h['retry_starts'],
                 retry_tol=h['retry_tol'], retry_noise=h.get('retry_noise', 0.0),
-                grid_starts=h['grid_starts'])
+                grid_starts=h['grid_starts'], grid_refine=h.get('grid_refine', h['grid_starts']))
 
         model._restore_encoders(header, arrays, build)
         return model

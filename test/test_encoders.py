@@ -164,3 +164,21 @@ def test_gp_encoder_bimanual_training_postures():
     demo = make_demonstrations('bimanual_arms')
     model = GPLVM(2, seed=0).fit(demo.Y, max_iter=150)
     _gp_encoder_checks(model, demo.Y)
+
+
+def test_ml_grid_refine_nearest_grid_points(model):
+    """The grid retry refines the grid points decoding nearest; 4 of 64 find the preimage."""
+    enc = MLEncoder(model.latent_, model._Yn, model._alpha, model._Kinv, model.kernel_,
+                    retry_starts=0, grid_refine=4)
+    Zs = _near_samples(model, n=40, seed=3)
+    Yn = model.predict_normalised(Zs)[0]
+    starts = enc._grid_starts(Yn)
+    assert starts.shape == (40, 4, 2)
+    d = np.sum((Yn[:, None, :] - enc._mean(enc._grid)[None]) ** 2, axis=2)
+    nearest = np.sort(np.argsort(d, axis=1)[:, :4], axis=1)
+    got = np.array([[np.flatnonzero(np.all(enc._grid == s, axis=1))[0] for s in row]
+                    for row in starts])
+    np.testing.assert_array_equal(np.sort(got, axis=1), nearest)
+    full = MLEncoder(model.latent_, model._Yn, model._alpha, model._Kinv, model.kernel_,
+                     retry_starts=0, grid_refine=64)
+    np.testing.assert_allclose(enc.encode(Yn), full.encode(Yn), atol=1e-6)
