@@ -33,7 +33,8 @@ Quick use::
     model = GPLVM(latent_dim=2, init='pca', seed=0).fit(Y, max_iter=500)
     mean, var = model.decode(model.latent_)      # (M, D) joint units, (M,)
     Z = model.encode(Y_new, method='gp')         # (M, Q)
-    model.save('model.npz'); model = GPLVM.load('model.npz')
+    model.save('model.npz', metadata={'joint_names': names})   # metadata optional
+    model = GPLVM.load('model.npz'); model.metadata_            # {'joint_names': [...]}
 
 Extension protocols (for the VARIANTS modules)
 ----------------------------------------------
