@@ -184,6 +184,9 @@ class LatentEnv:
             self.lower, self.upper = lo - margin * width, hi + margin * width
         self.dim = self.lower.size
         self._fast = None if self.is_full else fast_decoder(model)
+        if not self.is_full:
+            # build (and cache) the out-of-sample mapping now, not first at evaluation
+            self.encode(np.asarray(task.Y[:1], dtype=float))
         self._need_var = task.variance_threshold is not None
 
     # ------------------------------------------------------------ mappings
