@@ -1092,16 +1092,21 @@ class GPLVM:
         nll, dZ, dlog, info = _nll_core(Z, variance, lengthscale, bias, noise, self._yaug(),
                                         self._Yn.shape[1], getattr(self, '_profile', False),
                                         jitter, want_inverse)
+        prior = self._prior_terms(Z, math.log(lengthscale), dZ, dlog)
+        return nll, prior, dZ, dlog, info
+
+    def _prior_terms(self, Z, log_l, dZ, dlog):
+        """Return the prior terms' value at (Z, log l), adding their gradients to dZ, dlog."""
         prior = 0.0
         for p in self._priors:
             v, g = p.value_and_grad(Z)
             prior += float(v)
             dZ += g
         if self.inv_lengthscale_prior is not None:
-            v, g = _inv_lengthscale_prior(math.log(lengthscale), *self.inv_lengthscale_prior)
+            v, g = _inv_lengthscale_prior(log_l, *self.inv_lengthscale_prior)
             prior += float(v)
             dlog[1] += g
-        return nll, prior, dZ, dlog, info
+        return prior
 
     def _fun(self, x):
         """Objective (negative log posterior) and gradient at optimiser vector x."""

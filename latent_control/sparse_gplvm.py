@@ -37,7 +37,7 @@ Estimator
 import numbers
 import time
 
-from latent_control.gplvm import _inv_lengthscale_prior, GPLVM
+from latent_control.gplvm import GPLVM
 from latent_control.kernels import cross_kernel, KernelParams, se, se_rows
 import numpy as np
 from scipy.linalg import cholesky, LinAlgError, solve_triangular
@@ -737,15 +737,7 @@ class SparseGPLVM(GPLVM):
         dZ = -dZ
         dU = -dU
         dlog = -dlog
-        prior = 0.0
-        for p in self._priors:
-            v, g = p.value_and_grad(Z)
-            prior += float(v)
-            dZ += g
-        if self.inv_lengthscale_prior is not None:
-            v, g = _inv_lengthscale_prior(theta[1], *self.inv_lengthscale_prior)
-            prior += float(v)
-            dlog[1] += g
+        prior = self._prior_terms(Z, theta[1], dZ, dlog)
         return nll, prior, dZ, dU, dlog
 
     def _fun(self, x):
