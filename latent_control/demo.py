@@ -463,6 +463,8 @@ def scenario_bimanual_arms(sc):
         policy_overrides = {'episodes': int(sc.setting('episodes', 40)),
                             'steps': int(sc.setting('steps', 100)), 'trials': 2,
                             'timeout': float(sc.setting('timeout', 6.0))}
+    if sc.args.closed_loop != 'config':
+        policy_overrides['closed_loop'] = sc.args.closed_loop == 'true'
     sc.start_graph(policy_overrides)
     demos = make_demonstrations('bimanual_arms', seed=0)
     names = demos.joint_names
@@ -660,6 +662,9 @@ def parse_args(argv=None):
     parser.add_argument('--teacher', choices=('auto', 'builtin'), default='auto',
                         help='auto: the demonstrator executable when installed')
     parser.add_argument('--seed', type=int, default=0, help='seed of the random starts')
+    parser.add_argument('--closed-loop', choices=('config', 'true', 'false'), default='config',
+                        help="the bimanual_arms policy's closed_loop parameter (default: as in "
+                        'the scenario file)')
     parser.add_argument('--strict', action='store_true',
                         help='exit 1 if a stage failed (default: report and exit 0)')
     return parser.parse_args(argv)

@@ -8,7 +8,9 @@ from harness import wait_until
 from latent_control.dataset import Dataset
 from latent_control.nodes.health import STATUS_QOS
 from latent_control.nodes.messages import joint_state
-from latent_control.nodes.model import fit_model, LATCHED_QOS, ModelNode, warm_start_latent
+from latent_control.nodes.model import (fit_model, LATCHED_QOS, ModelNode,
+                                        save_model_atomically, stored_joint_names,
+                                        warm_start_latent)
 from nav_msgs.msg import OccupancyGrid
 import numpy as np
 import pytest
@@ -107,6 +109,10 @@ def test_fit_encode_decode_gate_and_bad_input(ros_context, tmp_path):
     assert np.isfinite(summary['log_likelihood']) and summary['seconds'] > 0
     assert summary['init'] == 'pca'
     assert (tmp_path / 'model.npz').exists()
+    # the joint names are in the model file itself (metadata), no side file
+    from latent_control.gplvm import load_model
+    assert load_model(str(tmp_path / 'model.npz')).metadata_['joint_names'] == NAMES
+    assert not (tmp_path / 'model.npz.joints.json').exists()
     model = node.served.model
 
     latent = ctx.collect('latent_state', JointState)
@@ -361,8 +367,38 @@ def test_process_fits_sparse_when_forced_serves_and_stops_on_sigint(
     latent = ctx.collect('latent_state', JointState)
     js = ctx.publisher('joint_states', JointState, 10)
     ctx.wait_for_subscribers(js, timeout=10)
-    js.publish(_stamped(NAMES, _postures(1)[0], 7))
-    assert latent.wait_for(1, 10)[0].header.stamp.sec == 7
+    # published until answered: under load the process's latent_state publisher may
+    # match the collector only after the first posture went out
+    wait_until(lambda: js.publish(_stamped(NAMES, _postures(1)[0], 7)) or len(latent), 20,
+               'latent_state from the process', period=0.2)
+    assert latent.snapshot()[0].header.stamp.sec == 7
     t0 = time.monotonic()
     assert node.stop(timeout=10) == 0  # SIGINT: a clean exit, no SIGKILL needed
     assert time.monotonic() - t0 < 5
+
+
+def test_joint_names_from_metadata_else_legacy_side_file(tmp_path):
+    from latent_control.gplvm import load_model
+    data = _write_dataset(tmp_path / 'data.npz', _postures(20))
+    settings = {'latent_dim': 2, 'init': 'pca', 'max_iter': 5, 'seed': 0,
+                'template_prior': False, 'sequence_length': 0, 'n_inducing': 8,
+                'encoder': 'gp', 'sparse': 'false'}
+    model, _ = fit_model(data, **settings)
+    path = tmp_path / 'model.npz'
+    side = tmp_path / 'model.npz.joints.json'
+    # an older model file: no metadata, joint names in the side file
+    model.save(str(path))
+    old = load_model(str(path))
+    assert old.metadata_ == {} and stored_joint_names(old, path) is None
+    side.write_text(json.dumps({'joint_names': ['a', 'b', 'c', 'd']}))
+    assert stored_joint_names(load_model(str(path)), path) == ['a', 'b', 'c', 'd']
+    # a new one: the metadata wins over a stale side file, other metadata kept
+    model.metadata_ = {'note': 'kept'}
+    save_model_atomically(model, path, joint_names=NAMES)
+    new = load_model(str(path))
+    assert new.metadata_ == {'note': 'kept', 'joint_names': NAMES}
+    assert stored_joint_names(new, path) == NAMES
+    side.write_text('not json')
+    assert stored_joint_names(new, path) == NAMES
+    with pytest.raises(ValueError, match='joint names'):
+        stored_joint_names(old, path)

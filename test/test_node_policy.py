@@ -6,7 +6,7 @@ from harness import wait_until
 from latent_control.dataset import Dataset
 from latent_control.nodes.health import STATUS_QOS
 from latent_control.nodes.messages import joint_state
-from latent_control.nodes.model import ModelNode
+from latent_control.nodes.model import fit_model, ModelNode
 from latent_control.nodes.policy import demonstration_rows, PolicyNode
 import numpy as np
 import pytest
@@ -30,6 +30,7 @@ def _sequences_dataset(path, n_seq=4, length=25):
                               stamp=s * 10 + t)
         data.end_sequence()
     data.save(path)
+    return data
     return data
 
 
@@ -179,6 +180,22 @@ def test_policy_reloads_when_the_model_node_serves_a_new_model(ros_context, tmp_
     assert ctx.call_trigger('/model/fit', timeout=60)[0]
     wait_until(lambda: policy.model_version == 2, 10, 'the policy to reload version 2')
     assert policy.model.latent_.shape[0] == 125
+    # the joint names come from the model file's metadata (no side file any more)
+    assert policy.joint_map.names == NAMES
+    assert not (tmp_path / 'model.npz.joints.json').exists()
+
+
+def test_policy_reads_joint_names_of_an_older_model_from_the_side_file(ros_context, tmp_path):
+    ctx = ros_context
+    data = _sequences_dataset(tmp_path / 'data.npz')
+    settings = {'latent_dim': 2, 'init': 'pca', 'max_iter': 5, 'seed': 0,
+                'template_prior': False, 'sequence_length': 0, 'sparse': 'false'}
+    model, _ = fit_model(data, **settings)
+    model.save(str(tmp_path / 'model.npz'))  # no metadata: a model saved before
+    names = ['a', 'b', 'c', 'd']
+    (tmp_path / 'model.npz.joints.json').write_text(json.dumps({'joint_names': names}))
+    policy = _policy(ctx, tmp_path)
+    assert policy.model is not None and policy.joint_map.names == names
 
 
 @pytest.mark.slow

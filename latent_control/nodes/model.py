@@ -36,7 +36,9 @@ Topics
 Services (``std_srvs/Trigger``)
 -------------------------------
 - ``~/fit``: fit on ``dataset_path`` on a worker thread, save to ``model_path``
-  atomically (temporary file, ``os.replace``), then serve the new model; answers
+  atomically (temporary file, ``os.replace``; the data set's joint names are in the
+  file's metadata, ``model.metadata_['joint_names']``, so model and names are one
+  file), then serve the new model; answers
   with a JSON summary (N, D, Q, log_likelihood, init, seconds, iterations, and with
   a warm start ``warm_start.moved_rms`` / ``moved_max``: how far the latent points of
   the postures already in the previous model moved, in latent units). While it
@@ -376,13 +378,30 @@ def sparse_choice(value):
     return choices[str(value).lower()]
 
 
-def save_model_atomically(model, path):
-    """Save ``model`` to a temporary file next to ``path`` and rename it over ``path``."""
+def save_model_atomically(model, path, joint_names=None):
+    """
+    Save ``model`` to a temporary file next to ``path`` and rename it over ``path``.
+
+    Parameters
+    ----------
+    model : GPLVM or SparseGPLVM
+        The fitted model.
+    path : str or pathlib.Path
+        The model file, replaced in one ``os.replace``.
+    joint_names : list of str, optional
+        Stored in the model file's metadata (``metadata_['joint_names']``), so the
+        model and its joint names are one file replaced in one rename.
+
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f'.{path.stem}.fit-{os.getpid()}{path.suffix or ".npz"}')
+    metadata = None
+    if joint_names is not None:
+        metadata = dict(getattr(model, 'metadata_', None) or {})
+        metadata['joint_names'] = [str(n) for n in joint_names]
     try:
-        model.save(str(tmp))
+        model.save(str(tmp), metadata=metadata)
         with open(tmp, 'rb') as handle:
             os.fsync(handle.fileno())
         os.replace(tmp, path)
@@ -420,8 +439,10 @@ class _Served:
 def model_joint_names(model):
     """Joint names stored with a model by this node (or ``joint_0..``)."""
     names = getattr(model, 'joint_names', None)
+    if not names:
+        names = (getattr(model, 'metadata_', None) or {}).get('joint_names')
     if names:
-        return list(names)
+        return [str(n) for n in names]
     return [f'joint_{i}' for i in range(np.asarray(model.mean_).shape[0])]
 
 
@@ -518,7 +539,7 @@ class ModelNode(Node):
         try:
             model = load_model(path)
             stamp = os.path.getmtime(path)
-            names = read_joint_names(path)
+            names = stored_joint_names(model, path)
             if names is not None:
                 model.joint_names = names
             self._serve(model, stamp)
@@ -683,8 +704,7 @@ class ModelNode(Node):
             try:
                 model, summary = fit_model(data, previous=previous, **settings)
                 model.joint_names = list(data.joint_names)
-                save_model_atomically(model, p['model_path'])
-                _write_joint_names(p['model_path'], data.joint_names)
+                save_model_atomically(model, p['model_path'], joint_names=data.joint_names)
                 result = (model, summary)
             except Exception as exc:  # noqa: B902 - any failure leaves the old model serving
                 result = exc
@@ -820,13 +840,35 @@ def demonstration_markers(Z, sequences, frame, stamp):
     return MarkerArray(markers=markers)
 
 
+def stored_joint_names(model, model_path):
+    """
+    Return the joint names saved with a model, or None.
+
+    The model file's metadata (``model.metadata_['joint_names']``, written by
+    :func:`save_model_atomically`) first; else the side file
+    ``<model_path>.joints.json``, which this node wrote before models stored
+    metadata (read only as a fallback for such older model files; never written).
+    """
+    names = (getattr(model, 'metadata_', None) or {}).get('joint_names')
+    if names is not None:
+        if not isinstance(names, (list, tuple)):
+            raise ValueError(f'{model_path}: metadata joint_names is not a list')
+        return [str(n) for n in names]
+    return read_joint_names(model_path)
+
+
 def _names_path(model_path):
     path = Path(model_path)
     return path.with_name(path.name + '.joints.json')
 
 
 def _write_joint_names(model_path, names):
-    """Store the joint names next to the model file (``<model_path>.joints.json``)."""
+    """
+    Store the joint names in the legacy side file ``<model_path>.joints.json``.
+
+    Deprecated: the node no longer writes it (joint names live in the model file's
+    metadata); kept only for callers outside the node (``bench/ros_bench.py``).
+    """
     path = _names_path(model_path)
     tmp = path.with_name(f'.{path.name}.tmp')
     with open(tmp, 'w') as handle:
@@ -837,7 +879,7 @@ def _write_joint_names(model_path, names):
 
 
 def read_joint_names(model_path):
-    """Joint names stored next to the model file, or None."""
+    """Joint names in the legacy side file next to the model file, or None (fallback)."""
     path = _names_path(model_path)
     if not path.exists():
         return None

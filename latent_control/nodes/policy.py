@@ -72,7 +72,7 @@ from latent_control.blas_threads import set_blas_threads
 from latent_control.joint_map import JointMap, latent_names, RejectedInput
 from latent_control.nodes.health import ERROR, Health, OK, STATUS_QOS, WARN
 from latent_control.nodes.messages import COMMAND_QOS, float_array
-from latent_control.nodes.model import load_model, prior_variance, read_joint_names
+from latent_control.nodes.model import load_model, prior_variance, stored_joint_names
 from latent_control.nodes.parameters import declare_parameters, Param
 from latent_control.nodes.runner import run_node
 import numpy as np
@@ -352,7 +352,8 @@ class PolicyNode(Node):
         try:
             stamp = os.path.getmtime(path)
             model = load_model(path)
-            names = read_joint_names(path)
+            # metadata of the model file; the legacy side file only for older models
+            names = stored_joint_names(model, path)
         except (OSError, ValueError, KeyError, RuntimeError) as exc:
             self.model_error = f'cannot load model {path}: {exc}'
             self.get_logger().error(self.model_error)
