@@ -52,3 +52,13 @@ def test_quick_demo_runs_reports_and_cleans_up(tmp_path):
     dmp = [r for r in runs if r['scenario'] == 'lwr'][0]
     assert dmp['reached'], log
     assert (out / 'bimanual_arms_dataset.npz').exists() and (out / 'lwr_model.npz').exists()
+    # the joint names are in the model files' metadata: no side files any more
+    assert not list(out.glob('*.joints.json'))
+
+
+def test_closed_loop_option_parses():
+    from latent_control.demo import parse_args
+    assert parse_args([]).closed_loop == 'config'
+    assert parse_args(['--closed-loop', 'true']).closed_loop == 'true'
+    with pytest.raises(SystemExit):
+        parse_args(['--closed-loop', 'maybe'])
