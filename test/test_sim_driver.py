@@ -83,9 +83,11 @@ def test_bad_commands_rejected_counted_node_keeps_running(ros_context):
         joint_state(ARMS, [0.1, 0.2]),                                # length mismatch
         joint_state(ARMS[:1], [np.inf]),                              # non-finite
     ]
-    for msg in bad:
+    # Streamed commands keep only the newest message (COMMAND_QOS depth 1): send the bad
+    # ones one at a time, each after the previous one was counted.
+    for count, msg in enumerate(bad, start=1):
         pub.publish(msg)
-    status = _status(ctx, lambda s: s['rejected_total'] >= 4)
+        status = _status(ctx, lambda s, n=count: s['rejected_total'] >= n)
     assert status['rejected_total'] == 4
     assert status['rejections'] == {'joint_command:non_finite': 2,
                                     'joint_command:unknown_name': 1,

@@ -69,7 +69,7 @@ def add_commands(subparsers):
         p.add_argument('--tracking', default='perfect', choices=('perfect', 'first_order'))
         p.add_argument('--gplvm-iters', type=int, default=None)
         p.add_argument('--learners', default=None,
-                       help='comma-separated subset of the experiment\'s learners')
+                       help="comma-separated subset of the experiment's learners")
         p.set_defaults(func=functools.partial(run, task))
 
 
