@@ -48,11 +48,11 @@ Parameters
 ``closed_loop`` (default false: both controllers integrate their own commanded
 latent state, as TD(0) training with perfect tracking does, and the measured latent
 state only sets the start (and, for the DMP, decides ``reached``); true: every step
-continues from the measured latent state, the loop of thesis Fig. 5.6, which needs
-an accurate encoder: with ``gp`` on ``bimanual_arms`` (latent error up to 0.56 on the
-training postures) the greedy policy wandered off, while ``ml`` is exact but takes
-~10-25 ms per posture; a new goal during a DMP run restarts it from its current
-point and velocity),
+continues from the measured latent state, the loop of thesis Fig. 5.6. Measured in
+the full ``bimanual_arms`` demo with the accurate ``gp`` encoder (largest
+training-posture latent error 0.075): closed loop reached 0/5 starts (3 wandered off
+1.6-3.3 m), open loop 4/5, so the default stays false; see docs/nodes.md. A new goal
+during a DMP run restarts it from its current point and velocity),
 ``task`` (``bimanual_arms`` | ``bimanual_hands`` | ``lwr_plane``), ``value_path``,
 ``max_variance`` and ``variance_relative`` (as the model node's), ``encoder``,
 ``model_status_topic``, ``threads``, ``trigger`` (``timer`` | ``latent_state``), and
