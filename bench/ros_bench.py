@@ -99,11 +99,9 @@ class Graph:
 
 
 def save_model(model, path, demos):
-    """Build the model's ``gp`` encoder, save it and its joint names next to it."""
-    from latent_control.nodes.model import _write_joint_names
+    """Build the model's ``gp`` encoder and save it with its joint names as metadata."""
     model.encoder('gp')
-    model.save(str(path))
-    _write_joint_names(path, demos.joint_names)
+    model.save(str(path), metadata={'joint_names': list(demos.joint_names)})
     return demos
 
 

@@ -862,22 +862,6 @@ def _names_path(model_path):
     return path.with_name(path.name + '.joints.json')
 
 
-def _write_joint_names(model_path, names):
-    """
-    Store the joint names in the legacy side file ``<model_path>.joints.json``.
-
-    Deprecated: the node no longer writes it (joint names live in the model file's
-    metadata); kept only for callers outside the node (``bench/ros_bench.py``).
-    """
-    path = _names_path(model_path)
-    tmp = path.with_name(f'.{path.name}.tmp')
-    with open(tmp, 'w') as handle:
-        json.dump({'joint_names': list(names)}, handle)
-        handle.flush()
-        os.fsync(handle.fileno())
-    os.replace(tmp, path)
-
-
 def read_joint_names(model_path):
     """Joint names in the legacy side file next to the model file, or None (fallback)."""
     path = _names_path(model_path)
