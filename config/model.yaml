@@ -1,4 +1,4 @@
-# model defaults (any node name: `/**`). See docs/nodes.md.
+# model defaults (any node name: `/**`). See README.md, section "Nodes".
 /**:
   ros__parameters:
     dataset_path: dataset.npz

@@ -1,4 +1,4 @@
-# policy defaults (any node name: `/**`). See docs/nodes.md.
+# policy defaults (any node name: `/**`). See README.md, section "Nodes".
 /**:
   ros__parameters:
     model_path: model.npz
