@@ -10,7 +10,7 @@
     goal_tolerance: 0.02
     timeout: 0.0
     reach_fraction: 0.5
-    closed_loop: false  # true: the thesis Fig. 5.6 loop; measured 0/5 vs 4/5 (docs/nodes.md)
+    closed_loop: false  # true: the thesis Fig. 5.6 loop; measured 0/5 vs 4/5 (README, policy)
     task: bimanual_arms
     value_path: value.npz
     max_variance: 0.5

@@ -51,7 +51,7 @@ state only sets the start (and, for the DMP, decides ``reached``); true: every s
 continues from the measured latent state, the loop of thesis Fig. 5.6. Measured in
 the full ``bimanual_arms`` demo with the accurate ``gp`` encoder (largest
 training-posture latent error 0.075): closed loop reached 0/5 starts (3 wandered off
-1.6-3.3 m), open loop 4/5, so the default stays false; see docs/nodes.md. A new goal
+1.6-3.3 m), open loop 4/5, so the default stays false; see the README (policy). A new goal
 during a DMP run restarts it from its current point and velocity),
 ``task`` (``bimanual_arms`` | ``bimanual_hands`` | ``lwr_plane``), ``value_path``,
 ``max_variance`` and ``variance_relative`` (as the model node's), ``encoder``,
