@@ -35,10 +35,10 @@ a crash loses at most the changes made since the last completed :func:`save`.
 import json
 import os
 from pathlib import Path
-import tempfile
 import time
 import zipfile
 
+from latent_control import atomic_file
 import numpy as np
 
 FORMAT = 'latent_control.dataset'
@@ -51,19 +51,6 @@ __all__ = ['Dataset', 'DatasetFileError', 'KEYFRAME', 'atomic_write_npz', 'backu
 
 class DatasetFileError(ValueError):
     """A data set file that is missing members, corrupt, foreign or of another version."""
-
-
-def _fsync_dir(directory):
-    try:
-        fd = os.open(str(directory), os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
 
 
 def atomic_write_npz(path, arrays):
@@ -83,25 +70,10 @@ def atomic_write_npz(path, arrays):
         If an array has dtype object.
 
     """
-    path = Path(path)
     for key, value in arrays.items():
         if np.asarray(value).dtype == object:
             raise ValueError(f'array {key!r} has dtype object; only plain arrays are stored')
-    directory = path.parent if str(path.parent) else Path('.')
-    fd, tmp = tempfile.mkstemp(prefix=f'.{path.name}.', suffix='.tmp', dir=str(directory))
-    try:
-        with os.fdopen(fd, 'wb') as handle:
-            np.savez(handle, **arrays)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    _fsync_dir(directory)
+    atomic_file.atomic_write_npz(path, arrays)
 
 
 def backup_path(path, now=None):
@@ -501,7 +473,7 @@ def clear_file(path):
         return None
     backup = backup_path(path)
     os.replace(path, backup)
-    _fsync_dir(path.parent)
+    atomic_file.fsync_dir(path.parent)
     return backup
 
 

@@ -42,9 +42,9 @@ import datetime
 import json
 import os
 import re
-import tempfile
 import zipfile
 
+from latent_control import atomic_file
 import numpy as np
 
 __all__ = ['ModelFileError', 'save_arrays', 'load_arrays', 'read_kind', 'check_metadata',
@@ -130,30 +130,7 @@ def save_arrays(path, kind, header, arrays):
         text = json.dumps(meta, allow_nan=True)
     except TypeError as exc:
         raise ValueError(f'header must be JSON-serialisable: {exc}') from exc
-    path = os.fspath(path)
-    directory = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix='.' + os.path.basename(path) + '.', suffix='.tmp',
-                               dir=directory)
-    try:
-        with os.fdopen(fd, 'wb') as f:
-            np.savez(f, **{_HEADER: np.array(text)}, **arrays)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    try:
-        dfd = os.open(directory, os.O_RDONLY)
-        try:
-            os.fsync(dfd)
-        finally:
-            os.close(dfd)
-    except OSError:
-        pass
+    atomic_file.atomic_write_npz(path, {_HEADER: np.array(text), **arrays})
 
 
 def _read(path, kind, with_arrays):
