@@ -28,8 +28,25 @@ import numpy as np
 METHODS = ('pca', 'mds', 'isomap', 'random', 'lines')
 
 
-def _as_rng(rng):
-    """Return a numpy Generator (``None`` -> seed 0, int -> that seed)."""
+def as_rng(rng):
+    """
+    Return a numpy Generator for an injected ``rng`` argument.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator, int or None
+        A Generator (returned as is), an int seed, or None (seed 0).
+
+    Returns
+    -------
+    numpy.random.Generator
+
+    Raises
+    ------
+    ValueError
+        If ``rng`` is of another type.
+
+    """
     if rng is None:
         return np.random.default_rng(0)
     if isinstance(rng, np.random.Generator):
@@ -173,7 +190,7 @@ def random(Y, latent_dim, *, rng=None, distribution='normal', scale=1.0):
 
     """
     Y, latent_dim = _check_data(Y, latent_dim)
-    rng = _as_rng(rng)
+    rng = as_rng(rng)
     if not (np.isfinite(scale) and scale > 0):
         raise ValueError(f'scale must be a positive finite float, got {scale!r}')
     shape = (Y.shape[0], latent_dim)
@@ -652,7 +669,7 @@ def stress_mds(d, w, latent_dim, *, rng=None, n_starts=20, max_iter=500, tol=1e-
         L-BFGS-B iterations per problem.
 
     """
-    rng = _as_rng(rng)
+    rng = as_rng(rng)
     d = np.asarray(d, dtype=float)
     w = np.asarray(w, dtype=float)
     n_points = d.shape[0]
@@ -797,7 +814,7 @@ def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, scale='unit', n_starts=None
 
     """
     Y, latent_dim = _check_data(Y, latent_dim)
-    rng = _as_rng(rng)
+    rng = as_rng(rng)
     if n_starts is None:
         n_starts = auto_starts(Y.shape[0])
     if isinstance(n_starts, bool) or not isinstance(n_starts, numbers.Integral) \

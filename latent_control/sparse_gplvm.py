@@ -38,6 +38,7 @@ import numbers
 import time
 
 from latent_control.gplvm import GPLVM
+from latent_control.initialisations import as_rng
 from latent_control.kernels import cross_kernel, KernelParams, se, se_rows
 import numpy as np
 from scipy.linalg import cholesky, LinAlgError, solve_triangular
@@ -436,7 +437,7 @@ def kmeans_inducing(Z, n_inducing, *, rng=None, n_iter=10):
     M = int(n_inducing)
     if M >= N:
         return Z.copy()
-    rng = _as_rng(rng)
+    rng = as_rng(rng)
     centres = np.empty((M, Z.shape[1]))
     centres[0] = Z[rng.integers(N)]
     d2 = np.sum((Z - centres[0]) ** 2, axis=1)
@@ -457,16 +458,6 @@ def kmeans_inducing(Z, n_inducing, *, rng=None, n_iter=10):
         full = counts > 0
         centres[full] = sums[full] / counts[full, None]
     return centres
-
-
-def _as_rng(rng):
-    if rng is None:
-        return np.random.default_rng(0)
-    if isinstance(rng, np.random.Generator):
-        return rng
-    if isinstance(rng, numbers.Integral):
-        return np.random.default_rng(int(rng))
-    raise ValueError(f'rng must be a numpy.random.Generator, an int or None, got {rng!r}')
 
 
 def _sparse_ml_encoder_class():
