@@ -77,6 +77,7 @@ import time
 
 from latent_control import model_file
 from latent_control.kernels import KernelParams, se
+from latent_control.latent_batch import as_latent_batch
 import numpy as np
 import scipy
 import scipy.linalg.blas as blas
@@ -1316,13 +1317,7 @@ class GPLVM:
 
     # ------------------------------------------------------------------ decoding
     def _latent_2d(self, Z, name='Z'):
-        Z = np.asarray(Z, dtype=float)
-        if Z.ndim == 1:
-            Z = Z[None, :]
-        if Z.ndim != 2 or Z.shape[1] != self.latent_dim:
-            raise ValueError(f'{name} must have shape (Q,) or (M, Q) with Q = '
-                             f'{self.latent_dim}, got {np.shape(Z)}')
-        return Z
+        return as_latent_batch(Z, self.latent_dim, name=name)
 
     def _kstar(self, Z):
         """SE part (M, N) of the cross kernel to the training points (Fortran order)."""

@@ -26,6 +26,7 @@ covariance ``S_D = Yn^T Yn / N``. The latent points are the appendix-A points
 
 import numbers
 
+from latent_control.latent_batch import as_latent_batch
 import numpy as np
 
 __all__ = ['PCAModel']
@@ -138,15 +139,7 @@ class PCAModel:
             raise RuntimeError('the PCAModel is not fitted; call fit(Y) first')
 
     def _latent_2d(self, Z, name='Z'):
-        Z = np.asarray(Z, dtype=float)
-        if Z.ndim == 1:
-            Z = Z[None, :]
-        if Z.ndim != 2 or Z.shape[1] != self.latent_dim:
-            raise ValueError(f'{name} must have shape (Q,) or (M, Q) with Q = '
-                             f'{self.latent_dim}, got {np.shape(Z)}')
-        if not np.all(np.isfinite(Z)):
-            raise ValueError(f'{name} must be finite')
-        return Z
+        return as_latent_batch(Z, self.latent_dim, name=name, finite=True)
 
     def decode(self, Z):
         """
