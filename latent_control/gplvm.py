@@ -1186,13 +1186,8 @@ class GPLVM:
                                    k.noise / k.variance])
             self._free[0] = False
             self._floor[3] = min(self.min_noise, 0.5 * k.noise) / k.variance
-        self._jitter_max = 0.0
-        self._n_failures = 0
+        self._reset_fit_state()
         x0 = self._pack(lat0, self._theta0)
-        self.n_iter_ = 0
-        self.n_fev_ = 0
-        self.converged_ = False
-        self.message_ = 'max_iter=0: not optimised'
         x = x0
         if max_iter > 0:
             max_fun = int(max_fun) if max_fun is not None else max(15000, 2 * max_iter)
@@ -1314,6 +1309,15 @@ class GPLVM:
         if include_priors:
             return -(self._nll + self._prior_value)
         return -self._nll
+
+    def _reset_fit_state(self):
+        """Zero the optimiser report and failure counters before a (re)fit."""
+        self._jitter_max = 0.0
+        self._n_failures = 0
+        self.n_iter_ = 0
+        self.n_fev_ = 0
+        self.converged_ = False
+        self.message_ = 'max_iter=0: not optimised'
 
     # ------------------------------------------------------------------ decoding
     def _latent_2d(self, Z, name='Z'):

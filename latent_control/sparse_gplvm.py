@@ -779,15 +779,10 @@ class SparseGPLVM(GPLVM):
         self._free = self._free_mask()
         self._floor = np.zeros(4)
         self._floor[3] = min(self.min_noise, 0.5 * self.kernel.noise)
-        self._jitter_max = 0.0
-        self._n_failures = 0
+        self._reset_fit_state()
         parts = [lat0, U0.ravel()] if self.optimise_inducing else [lat0]
         x0 = np.concatenate(parts + [self._hyper_to_opt(self._theta0)])
         self._grad_buf = np.empty_like(x0)
-        self.n_iter_ = 0
-        self.n_fev_ = 0
-        self.converged_ = False
-        self.message_ = 'max_iter=0: not optimised'
         x = x0
         if max_iter > 0:
             opts = {'maxiter': int(max_iter), 'ftol': self.tol, 'gtol': 1e-6,
