@@ -76,8 +76,8 @@ import numbers
 import time
 
 from latent_control import model_file
+from latent_control.batch_shape import as_batch
 from latent_control.kernels import KernelParams, se
-from latent_control.latent_batch import as_latent_batch
 import numpy as np
 import scipy
 import scipy.linalg.blas as blas
@@ -1321,7 +1321,7 @@ class GPLVM:
 
     # ------------------------------------------------------------------ decoding
     def _latent_2d(self, Z, name='Z'):
-        return as_latent_batch(Z, self.latent_dim, name=name)
+        return as_batch(Z, self.latent_dim, name=name)
 
     def _kstar(self, Z):
         """SE part (M, N) of the cross kernel to the training points (Fortran order)."""

@@ -26,7 +26,7 @@ covariance ``S_D = Yn^T Yn / N``. The latent points are the appendix-A points
 
 import numbers
 
-from latent_control.latent_batch import as_latent_batch
+from latent_control.batch_shape import as_batch
 import numpy as np
 
 __all__ = ['PCAModel']
@@ -139,7 +139,7 @@ class PCAModel:
             raise RuntimeError('the PCAModel is not fitted; call fit(Y) first')
 
     def _latent_2d(self, Z, name='Z'):
-        return as_latent_batch(Z, self.latent_dim, name=name, finite=True)
+        return as_batch(Z, self.latent_dim, name=name, finite=True)
 
     def decode(self, Z):
         """
