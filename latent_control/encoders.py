@@ -40,6 +40,7 @@ GPLVM uses; every encoder has ``encode(Yn) -> (M, Q)`` and ``state() -> (header,
 arrays)``.
 """
 
+from latent_control.batch_shape import as_batch
 from latent_control.gplvm import cholesky_inverse, gp_neg_log_likelihood
 from latent_control.kernels import kernel_matrix, KernelParams, se_rows, sq_dist
 import numpy as np
@@ -51,13 +52,8 @@ __all__ = ['GPEncoder', 'MLEncoder', 'LLEncoder', 'BackConstraintEncoder',
 
 
 def _as_batch(Y, D, name='Yn'):
-    Y = np.asarray(Y, dtype=float)
-    if Y.ndim == 1:
-        Y = Y[None, :]
-    if Y.ndim != 2 or Y.shape[1] != D:
-        raise ValueError(f'{name} must have shape (D,) or (M, D) with D = {D}, got '
-                         f'{np.shape(Y)}')
-    return Y
+    # Normalised postures, one or a batch: the shared shape check with data-space names.
+    return as_batch(Y, D, name=name, dim_name='D')
 
 
 class GPEncoder:
