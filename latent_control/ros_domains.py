@@ -4,8 +4,9 @@ Lease a ROS domain id that no other process on this machine is using right now.
 Tests and the demo each run their nodes in a domain of their own so that parallel runs
 never hear each other. A lease is an exclusive ``flock`` on a small file per id (in
 ``$LATENT_CONTROL_DOMAIN_DIR`` or the temp directory); the kernel drops it when the
-holder exits, even on SIGKILL, so a crashed run never blocks an id. Pure Python: this
-module does not import rclpy.
+holder exits, even on SIGKILL, so a crashed run never blocks an id. Pure Python (only
+the standard library), so the demo launcher and the test fixtures use it before any
+ROS context exists.
 """
 
 import fcntl
