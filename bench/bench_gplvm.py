@@ -151,7 +151,55 @@ def bench_agreement_and_fit(name, Yn, repeats):
         res['gpy_ll_final'] = float(g.log_likelihood())
         res['fit_speedup'] = res['gpy_fit_s'] / res['ours_fit_s']
         res['final_ll_ours_minus_gpy'] = res['ours_ll_final'] - res['gpy_ll_final']
+        res.update(time_to_likelihood(Yn, Z0, res['gpy_ll_final'], res['gpy_fit_s'], repeats))
     return res
+
+
+def evaluations_to_reach(Yn, Z0, target, max_fun=500):
+    """
+    Count our objective evaluations until the log-likelihood first reaches ``target``.
+
+    Without a latent prior the objective is minus the data log-likelihood (eq. 3.8,
+    profiled over the SE variance: the value at the best variance, itself a model's
+    likelihood), so the trace of ``-f`` is the likelihood after each evaluation.
+    Returns None when ``max_fun`` evaluations do not reach it.
+    """
+    trace = []
+    model = ours(Z0)
+    fun = model._fun
+
+    def traced(x):
+        f, g = fun(x)
+        trace.append(f)
+        return f, g
+    model._fun = traced
+    model.fit(Yn, max_iter=max_fun, max_fun=max_fun)
+    reached = np.flatnonzero(-np.asarray(trace) >= target)
+    return int(reached[0]) + 1 if reached.size else None
+
+
+def time_to_likelihood(Yn, Z0, target, gpy_seconds, repeats):
+    """
+    Time a complete fit that stops as soon as it reaches GPy's final likelihood.
+
+    The fit is an ordinary ``fit(max_iter=500, max_fun=k)`` with ``k`` from
+    :func:`evaluations_to_reach` (L-BFGS-B checks ``max_fun`` at the end of an
+    iteration, so it may run a few more); its final data log-likelihood is checked
+    against ``target``, so the figure is the time to a model at least as good as
+    GPy's after its whole 500-evaluation budget.
+    """
+    k = evaluations_to_reach(Yn, Z0, target)
+    if k is None:
+        return {'to_gpy_ll_n_fev': None}
+    times = []
+    for _ in range(repeats):
+        m, t = wall(lambda: ours(Z0).fit(Yn, max_iter=500, max_fun=k))
+        times.append(t)
+    ll = m.log_likelihood(include_priors=False)
+    best = float(np.min(times))
+    return {'to_gpy_ll_n_fev': int(m.n_fev_), 'to_gpy_ll_s': best, 'to_gpy_ll_final': ll,
+            'to_gpy_ll_reached': bool(ll >= target),
+            'to_gpy_ll_speedup': gpy_seconds / best if ll >= target else None}
 
 
 def bench_decode(model, g, rng):
@@ -299,6 +347,14 @@ def print_table(r):
               f"{fmt(d['ours_fit_s']):>12}{fmt(d.get('gpy_fit_s')):>11}"
               f"{fmt(d.get('fit_speedup'), '.1f'):>9}{fmt(d['ours_ll_final'], '.1f'):>12}"
               f"{fmt(d.get('gpy_ll_final'), '.1f'):>12}")
+    print('\n== time to GPy\'s final log-likelihood (a full fit stopped after k evaluations)')
+    for name in ('bimanual', 'synthetic'):
+        d = r['fit'][name]
+        if d.get('to_gpy_ll_n_fev') is not None:
+            print(f"{name:<12}k = {d['to_gpy_ll_n_fev']:>4} evaluations, "
+                  f"{fmt(1e3 * d['to_gpy_ll_s'])} ms, LL {fmt(d['to_gpy_ll_final'], '.1f')} "
+                  f">= {fmt(d['gpy_ll_final'], '.1f')}: {d['to_gpy_ll_reached']}; "
+                  f"GPy {fmt(d['gpy_fit_s'])} s -> {fmt(d.get('to_gpy_ll_speedup'), '.1f')}x")
     d = r['decode']
     print('\n== decode (bimanual model)          ours        GPy   speedup')
     print(f"one point (us)              {fmt(d['ours_one_us']):>10} {fmt(d.get('gpy_one_us')):>10}"
