@@ -347,7 +347,7 @@ def print_table(r):
               f"{fmt(d['ours_fit_s']):>12}{fmt(d.get('gpy_fit_s')):>11}"
               f"{fmt(d.get('fit_speedup'), '.1f'):>9}{fmt(d['ours_ll_final'], '.1f'):>12}"
               f"{fmt(d.get('gpy_ll_final'), '.1f'):>12}")
-    print('\n== time to GPy\'s final log-likelihood (a full fit stopped after k evaluations)')
+    print("\n== time to GPy's final log-likelihood (a full fit stopped after k evaluations)")
     for name in ('bimanual', 'synthetic'):
         d = r['fit'][name]
         if d.get('to_gpy_ll_n_fev') is not None:

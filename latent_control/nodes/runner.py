@@ -1,9 +1,100 @@
-"""The shared ``main()`` of every executable: init, spin one node, shut down cleanly."""
+"""
+The shared ``main()`` of every executable: init, spin one node, shut down cleanly.
 
+Executor
+--------
+Every node executable spins its node with one executor in the main thread, chosen by
+the environment variable ``LATENT_CONTROL_EXECUTOR``:
+
+- ``events`` (default): ``rclpy.experimental.EventsExecutor``, callbacks dispatched
+  from C++ without rebuilding a wait set in Python for every message;
+- ``single``: ``rclpy.executors.SingleThreadedExecutor``, the reference executor (the
+  fallback if the experimental one misbehaves).
+
+Both run the node's callbacks one at a time on the main thread (the hot paths reuse
+their output messages on that assumption); the worker threads of ``~/fit`` and
+``~/train`` only hand their result back through a ``Future`` awaited in a coroutine.
+``MultiThreadedExecutor`` is not offered: it lost 73 % of a 1 kHz stream here
+(``docs/ros-env.md``). The EventsExecutor is spun from the main thread only (spun
+from a background thread it froze a process beyond signals).
+
+Why ``events`` is the default (measured on the 2-core machine, same run, per
+1,000 messages / s): the SingleThreadedExecutor spends most of a node's CPU in its
+Python wait-set bookkeeping (``_wait_for_ready_callbacks``, ``Waitable.__add__``,
+``contextlib``); the EventsExecutor removes it (see ``bench/bench_loop.py`` and
+the README for the loop figures). Every node test (services, coroutine services
+with worker threads, parameters, timers, ``/diagnostics``, SIGINT/SIGTERM exit code
+0) passes with either executor; ``test/test_runner.py`` runs the process tests with
+both.
+"""
+
+import os
 import sys
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+EXECUTOR_VARIABLE = 'LATENT_CONTROL_EXECUTOR'
+EXECUTORS = ('events', 'single')
+DEFAULT_EXECUTOR = 'events'
+
+
+def executor_name(environ=None):
+    """
+    Return the executor selected by ``LATENT_CONTROL_EXECUTOR`` (default ``events``).
+
+    Parameters
+    ----------
+    environ : mapping or None
+        The environment to read (default ``os.environ``).
+
+    Returns
+    -------
+    str
+        One of :data:`EXECUTORS`.
+
+    Raises
+    ------
+    ValueError
+        If the variable names no known executor.
+
+    """
+    env = os.environ if environ is None else environ
+    name = env.get(EXECUTOR_VARIABLE, '').strip().lower() or DEFAULT_EXECUTOR
+    if name not in EXECUTORS:
+        raise ValueError(f'{EXECUTOR_VARIABLE} must be one of {list(EXECUTORS)}, '
+                         f'got {name!r}')
+    return name
+
+
+def make_executor(name=None, context=None):
+    """
+    Create the executor ``name`` (default: :func:`executor_name`).
+
+    Parameters
+    ----------
+    name : str or None
+        ``'events'`` or ``'single'``.
+    context : rclpy.context.Context or None
+        The context (default: rclpy's global one).
+
+    Returns
+    -------
+    rclpy.executors.Executor
+
+    Raises
+    ------
+    ValueError
+        If ``name`` is not one of :data:`EXECUTORS`.
+
+    """
+    name = executor_name() if name is None else name
+    if name == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    if name == 'single':
+        return SingleThreadedExecutor(context=context)
+    raise ValueError(f'name must be one of {list(EXECUTORS)}, got {name!r}')
 
 
 def run_node(node_class, args=None):
@@ -20,27 +111,36 @@ def run_node(node_class, args=None):
     Returns
     -------
     int
-        Process exit code (0 on a clean shutdown, 1 if the node failed to start).
+        Process exit code (0 on a clean shutdown, 1 if the node failed to start or
+        ``LATENT_CONTROL_EXECUTOR`` is invalid).
 
     """
+    label = getattr(node_class, '__name__', 'node')
+    try:
+        name = executor_name()
+    except ValueError as exc:
+        print(f'[{label}] {exc}', file=sys.stderr)
+        return 1
     rclpy.init(args=sys.argv if args is None else args)
     node = None
+    executor = None
     code = 0
     try:
         node = node_class()
-        executor = SingleThreadedExecutor()
+        executor = make_executor(name)
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as exc:  # noqa: B902 - report any start-up failure, then exit 1
         if node is None:
-            print(f'[{getattr(node_class, "__name__", "node")}] failed to start: {exc}',
-                  file=sys.stderr)
+            print(f'[{label}] failed to start: {exc}', file=sys.stderr)
             code = 1
         else:
             raise
     finally:
+        if executor is not None:
+            executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
