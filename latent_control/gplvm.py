@@ -614,7 +614,32 @@ def _json_safe(obj):
     return obj
 
 
-class GPLVM:
+class _ModelType(type):
+    """
+    Metaclass of :class:`GPLVM`: ``GPLVM(..., sparse=True)`` builds the sparse model.
+
+    Construction goes through ``type.__call__`` (``__new__`` then ``__init__``), so a
+    ``__new__`` returning the subclass would have its ``__init__`` called again with
+    the caller's arguments; choosing the class here builds each object exactly once.
+    """
+
+    def __call__(cls, *args, sparse=False, **settings):
+        if sparse is None or sparse is False:
+            return super().__call__(*args, **settings)
+        from latent_control.sparse_gplvm import SparseGPLVM
+        if not (sparse is True or isinstance(sparse, dict)):
+            raise ValueError('sparse must be False, True or a dict of SparseGPLVM settings '
+                             f'(e.g. {{"n_inducing": 50}}), got {sparse!r}')
+        if not issubclass(SparseGPLVM, cls):
+            raise ValueError(f'sparse= is an option of GPLVM, not of {cls.__name__}')
+        opts = {} if sparse is True else dict(sparse)
+        clash = set(opts) & set(settings)
+        if clash:
+            raise ValueError(f'settings given both in sparse= and as keywords: {sorted(clash)}')
+        return type.__call__(SparseGPLVM, *args, **settings, **opts)
+
+
+class GPLVM(metaclass=_ModelType):
     """
     GPLVM with SE + bias + white kernel, latent priors and out-of-sample encoders.
 
@@ -622,6 +647,12 @@ class GPLVM:
     ----------
     latent_dim : int
         Q, the latent dimensionality (1 <= Q < D).
+    sparse : bool or dict
+        False (default): this exact model. True or a dict of settings (``n_inducing``,
+        ``inducing``, ...): the constructor returns a
+        :class:`latent_control.sparse_gplvm.SparseGPLVM` (Titsias's bound with inducing
+        inputs, for N above about 2,000; ``docs/sparse.md``) with the same API.
+        ``sparse_gplvm.make_gplvm(n_points=N)`` chooses by data size.
     init : str or array (N, Q)
         ``'pca'`` (default) | ``'mds'`` | ``'isomap'`` | ``'random'`` | ``'lines'`` (see
         :mod:`latent_control.initialisations`), ``'best'`` (fit from each of

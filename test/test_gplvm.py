@@ -520,3 +520,25 @@ def test_ml_retry_threshold_relative_to_noise():
         if rn:
             assert np.median(enc.last_residual_) < enc.retry_threshold_
     np.testing.assert_allclose(out[4.0], out[0.0], atol=1e-3)
+
+
+def test_sparse_option_builds_the_sparse_model(tmp_path):
+    from latent_control.sparse_gplvm import SparseGPLVM
+    Y, _ = _synthetic(N=60, D=5)
+    model = GPLVM(2, sparse={'n_inducing': 12}, seed=0)
+    assert type(model) is SparseGPLVM and model.n_inducing == 12
+    assert type(GPLVM(2, sparse=False)) is GPLVM
+    assert type(GPLVM(2, sparse=True)).__name__ == 'SparseGPLVM'
+    model.fit(Y, max_iter=30)
+    mean, var = model.decode(model.latent_[:4])
+    assert mean.shape == (4, 5) and var.shape == (4,) and np.all(var > 0)
+    assert model.encode(Y[:3], method='gp').shape == (3, 2)
+    path = tmp_path / 'sparse.npz'
+    model.save(path)
+    loaded = load_model(path)
+    assert type(loaded) is SparseGPLVM
+    np.testing.assert_array_equal(loaded.decode(model.latent_[:4])[0], mean)
+    with pytest.raises(ValueError, match='sparse must be'):
+        GPLVM(2, sparse='yes')
+    with pytest.raises(ValueError, match='both in sparse='):
+        GPLVM(2, sparse={'n_inducing': 5}, n_inducing=6)
