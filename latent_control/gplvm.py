@@ -1155,21 +1155,27 @@ class GPLVM(metaclass=_ModelType):
         try:
             if min(hyper) <= 0.0:
                 raise np.linalg.LinAlgError('hyperparameter underflow')
-            nll, prior, dZ, dlog, info = self._objective_terms(Z, None, hyper=hyper)
+            # a nearly singular K (line-search trial points far out) can overflow K^-1
+            # o K_se; such points are rejected below, so the warnings carry no news
+            with np.errstate(over='ignore', invalid='ignore'):
+                nll, prior, dZ, dlog, info = self._objective_terms(Z, None, hyper=hyper)
         except np.linalg.LinAlgError:
             self._n_failures += 1
             return 1e300, np.zeros_like(x)
         if info['jitter'] > self._jitter_max:
             self._jitter_max = info['jitter']
         f = nll + prior
-        if not math.isfinite(f):
-            return 1e300, np.zeros_like(x)
         g = np.empty(x.size)
         if self._param is None:
             g[:n_lat] = dZ.ravel()
         else:
             g[:n_lat] = np.asarray(self._param.grad(lat, dZ), dtype=float).ravel()
         g[n_lat:] = dlog[self._free] * chain
+        if not (math.isfinite(f) and math.isfinite(float(np.dot(g, g)))):
+            # L-BFGS-B backtracks from a huge value; a non-finite gradient would
+            # poison its curvature pairs
+            self._n_failures += 1
+            return 1e300, np.zeros_like(x)
         return f, g
 
     # ------------------------------------------------------------------ fitting
