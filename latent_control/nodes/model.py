@@ -84,16 +84,15 @@ from geometry_msgs.msg import Point
 from latent_control.blas_threads import set_blas_threads
 from latent_control.dataset import Dataset
 from latent_control.joint_map import JointMap, latent_names, RejectedInput
+from latent_control.nodes.deferred import call_on_executor, create_deferred_service, Deferred
 from latent_control.nodes.health import ERROR, Health, OK, WARN
 from latent_control.nodes.messages import COMMAND_QOS, float_array
 from latent_control.nodes.parameters import declare_parameters, Param
 from latent_control.nodes.runner import run_node
 from nav_msgs.msg import OccupancyGrid
 import numpy as np
-from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
@@ -471,7 +470,6 @@ class ModelNode(Node):
         self.last_fit = None
         self.load_error = None
         self._fit_thread = None
-        self._wake = self.create_guard_condition(lambda: None)
         # hot-path settings read once (parameters are fixed after start-up)
         self._encoder = p['encoder']
         self._max_variance = float(p['max_variance'])
@@ -489,10 +487,9 @@ class ModelNode(Node):
                                             durability=DurabilityPolicy.VOLATILE))
         self.create_subscription(JointState, 'latent_command', self._on_latent_command,
                                  COMMAND_QOS)
-        # The fit answer is awaited in a coroutine; its own (reentrant) callback group
-        # keeps every other callback, and a second ~/fit call, running meanwhile.
-        self.create_service(Trigger, '~/fit', self._on_fit,
-                            callback_group=ReentrantCallbackGroup())
+        # ~/fit returns at once and answers when the worker thread is done (deferred), so
+        # every other callback, and a second ~/fit call, runs meanwhile with any executor.
+        create_deferred_service(self, Trigger, '~/fit', self._on_fit)
         self.create_service(Trigger, '~/load', self._on_load)
         self._cleanup_temporaries()
         if Path(p['model_path']).exists():
@@ -672,7 +669,7 @@ class ModelNode(Node):
         response.success, response.message = self._load()
         return response
 
-    async def _on_fit(self, request, response):
+    def _on_fit(self, request, response):
         if self._fit_thread is not None and self._fit_thread.is_alive():
             response.success = False
             response.message = 'a fit is already running'
@@ -695,10 +692,10 @@ class ModelNode(Node):
                 self.served.joint_map.names == data.joint_names and \
                 self.served.latent_dim == p['latent_dim']:
             previous = self.served.model
-        future = Future()
         settings = {k: p[k] for k in ('latent_dim', 'init', 'max_iter', 'seed',
                                       'template_prior', 'sequence_length',
                                       'sparse', 'n_inducing', 'encoder')}
+        answer = Deferred()
 
         def work():
             try:
@@ -708,16 +705,19 @@ class ModelNode(Node):
                 result = (model, summary)
             except Exception as exc:  # noqa: B902 - any failure leaves the old model serving
                 result = exc
-            future.set_result(result)
-            self._wake.trigger()
+            # served and answered on the executor thread, like every other callback
+            call_on_executor(self, self._fit_done, result, response, answer)
 
         self._fit_thread = threading.Thread(target=work, name='model-fit', daemon=True)
         self._fit_thread.start()
         self.get_logger().info(f'fitting {len(data)} postures from {p["dataset_path"]} '
                                f'({"warm start" if previous is not None else p["init"]})')
         self._report(self.health.level, 'fitting')
-        result = await future
+        return answer
+
+    def _fit_done(self, result, response, answer):
         self._fit_thread.join()
+        p = self.params
         if isinstance(result, Exception):
             message = f'fit failed: {type(result).__name__}: {result}'
             self.get_logger().error(message)
@@ -725,7 +725,8 @@ class ModelNode(Node):
             self._report(WARN if self.served else ERROR, message + keep)
             response.success = False
             response.message = message + keep
-            return response
+            answer.answer(response)
+            return
         model, summary = result
         self._serve(model, os.path.getmtime(p['model_path']))
         summary['model_version'] = self.version
@@ -736,7 +737,7 @@ class ModelNode(Node):
         self.get_logger().info(f'fit done: {json.dumps(summary)}')
         response.success = True
         response.message = json.dumps(summary)
-        return response
+        answer.answer(response)
 
 
 def command_message(command_format, trajectory_time):

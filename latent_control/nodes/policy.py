@@ -70,15 +70,14 @@ import time
 
 from latent_control.blas_threads import set_blas_threads
 from latent_control.joint_map import JointMap, latent_names, RejectedInput
+from latent_control.nodes.deferred import call_on_executor, create_deferred_service, Deferred
 from latent_control.nodes.health import ERROR, Health, OK, STATUS_QOS, WARN
 from latent_control.nodes.messages import COMMAND_QOS, float_array
 from latent_control.nodes.model import load_model, prior_variance, stored_joint_names
 from latent_control.nodes.parameters import declare_parameters, Param
 from latent_control.nodes.runner import run_node
 import numpy as np
-from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
-from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
@@ -312,7 +311,6 @@ class PolicyNode(Node):
         self.last_run = None
         self.last_train = None
         self._train_thread = None
-        self._wake = self.create_guard_condition(lambda: None)
         self.command_pub = self.create_publisher(JointState, 'latent_command', LATENT_QOS)
         self.create_subscription(JointState, 'latent_state', self._on_latent_state,
                                  LATENT_QOS)
@@ -322,8 +320,8 @@ class PolicyNode(Node):
                                  STATUS_QOS)
         self.create_service(Trigger, '~/start', self._on_start)
         self.create_service(Trigger, '~/stop', self._on_stop)
-        self.create_service(Trigger, '~/train', self._on_train,
-                            callback_group=ReentrantCallbackGroup())
+        # answered when the worker thread is done (deferred): the node keeps running
+        create_deferred_service(self, Trigger, '~/train', self._on_train)
         self._event_driven = p['trigger'] == 'latent_state'
         self._dt = 1.0 / p['rate']
         self._closed_loop = bool(p['closed_loop'])
@@ -621,7 +619,7 @@ class PolicyNode(Node):
         response.message = json.dumps(self.last_run)
         return response
 
-    async def _on_train(self, request, response):
+    def _on_train(self, request, response):
         response.success = False
         if self._train_thread is not None and self._train_thread.is_alive():
             response.message = 'training is already running'
@@ -631,7 +629,7 @@ class PolicyNode(Node):
             return response
         params = dict(self.params)
         model = self.model
-        future = Future()
+        answer = Deferred()
 
         def work():
             try:
@@ -640,24 +638,27 @@ class PolicyNode(Node):
                 result = summary
             except Exception as exc:  # noqa: B902 - report any training failure
                 result = exc
-            future.set_result(result)
-            self._wake.trigger()
+            # loaded and answered on the executor thread, like every other callback
+            call_on_executor(self, self._train_done, result, response, answer)
 
         self._train_thread = threading.Thread(target=work, name='policy-train', daemon=True)
         self._train_thread.start()
         self._report(OK, 'training')
-        result = await future
+        return answer
+
+    def _train_done(self, result, response, answer):
         self._train_thread.join()
         if isinstance(result, Exception):
             response.message = f'training failed: {type(result).__name__}: {result}'
             self._report(ERROR, response.message)
-            return response
+            answer.answer(response)
+            return
         self.last_train = result
         self._load_value_function()
         self._report()
         response.success = True
         response.message = json.dumps(result)
-        return response
+        answer.answer(response)
 
 
 def main(args=None):

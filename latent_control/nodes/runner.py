@@ -37,6 +37,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 EXECUTOR_VARIABLE = 'LATENT_CONTROL_EXECUTOR'
 EXECUTORS = ('events', 'single')
 DEFAULT_EXECUTOR = 'events'
+SPIN_TIMEOUT = 0.1
 
 
 def executor_name(environ=None):
@@ -97,6 +98,29 @@ def make_executor(name=None, context=None):
     raise ValueError(f'name must be one of {list(EXECUTORS)}, got {name!r}')
 
 
+def spin(executor, context, timeout=SPIN_TIMEOUT):
+    """
+    Spin ``executor`` in this thread until ``context`` shuts down.
+
+    ``EventsExecutor.spin()`` of the PyPI rclpy 7.1.6 busy-loops in C++ without ever
+    running a callback (measured: a 100 Hz timer never fired, a full core used, SIGINT
+    ignored), while its ``spin_once`` works; so both executors are driven by the same
+    ``spin_once`` loop. The timeout only bounds how late a shutdown is noticed.
+
+    Parameters
+    ----------
+    executor : rclpy.executors.Executor
+        Executor with the node(s) added.
+    context : rclpy.context.Context
+        Context whose shutdown ends the loop.
+    timeout : float
+        Seconds each ``spin_once`` waits for work.
+
+    """
+    while context.ok():
+        executor.spin_once(timeout_sec=timeout)
+
+
 def run_node(node_class, args=None):
     """
     Run one node until SIGINT/SIGTERM or an external shutdown.
@@ -129,7 +153,7 @@ def run_node(node_class, args=None):
         node = node_class()
         executor = make_executor(name)
         executor.add_node(node)
-        executor.spin()
+        spin(executor, node.context)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as exc:  # noqa: B902 - report any start-up failure, then exit 1
