@@ -446,8 +446,11 @@ def mds_dissimilarities(Y, *, lengthscale=1.0):
         raise ValueError('Y must contain only finite values (no NaN or inf)')
     if not (np.isfinite(lengthscale) and lengthscale > 0):
         raise ValueError(f'lengthscale must be a positive float, got {lengthscale!r}')
-    n_points, dim = Y.shape
-    S = Y @ Y.T / dim
+    return _gram_dissimilarities(Y @ Y.T / Y.shape[1], lengthscale)
+
+
+def _gram_dissimilarities(S, lengthscale):
+    """Distances and weights of :func:`mds_dissimilarities` from ``S = Y Y^T / D``."""
     s = np.diag(S).copy()
     ok = s > 1e-12 * max(float(s.max()), np.finfo(float).tiny)
     with np.errstate(divide='ignore', invalid='ignore'):
@@ -740,7 +743,7 @@ def auto_starts(n_points):
 
 def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, scale='unit', n_starts=None,
         classical_start=True, max_iter=500, tol=1e-10, batch=1, select='stress', score=None,
-        kernel=None, latent_prior=True, return_info=False):
+        kernel=None, latent_prior=True, decentre=0, return_info=False):
     """
     GPLVM-MDS: weighted-Stress MDS of the SE-kernel distances (thesis 3.1.3-3.2.1).
 
@@ -765,6 +768,20 @@ def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, scale='unit', n_starts=None
     stalled 1.5-3 % below it after 4000 iterations. ``scale=None`` keeps the
     scale implied by ``lengthscale`` (the thesis's GPLVM-MDS, with the true l on
     synthetic data).
+
+    Centred data (decentring; not in the thesis): GPLVM-MDS reads ``Y Y^T / D`` as
+    the SE kernel matrix ``K`` of zero-mean GP draws, but the GPLVM centres every
+    column first, and centred draws have ``Y Y^T / D ~ c H K H`` (``H`` the
+    centring matrix), whose correlations shrink with distance from the data's
+    centre and turn negative (missing) far sooner than ``K``'s. The selected
+    configuration is therefore refined by ``decentre`` fixed-point steps: with
+    ``m = K(Z) 1 / N`` and ``mu = mean(m)`` from the current configuration, the
+    Gram matrix is corrected to ``Y Y^T / D + c (m 1^T + 1 m^T - mu)``
+    (``c`` matched on the diagonal) and the Stress is minimised again from the
+    current configuration. Measured on the synthetic data of thesis 3.3.1
+    (N = 100, D = 65, l = 1.41, 6 draws, centred and scaled): the Procrustes
+    error of the configuration fell from 0.14-0.23 to 0.03-0.07 after 4 steps
+    (uncentred raw data: 0.03-0.08); one draw stayed at 0.2.
 
     Parameters
     ----------
@@ -803,6 +820,16 @@ def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, scale='unit', n_starts=None
         Hyperparameters of the built-in likelihood (default ``KernelParams()``).
     latent_prior : bool
         Include the N(0, I) latent prior in the built-in likelihood.
+    decentre : int or 'auto'
+        Number of decentring steps (see above; default 0, the thesis's method);
+        ``'auto'``: 4 when every column of ``Y`` has mean 0 (to 1e-8 of its std, as
+        the GPLVM's normalised data), else 0. Opt in with
+        ``GPLVM(init='mds', init_options={'decentre': 'auto'})``. It is not the
+        default because it did not make the *fits* reach the optimum: on the same 6
+        draws, GPLVM fits (2,000 iterations) from the decentred configuration ended
+        at 0.965-1.004 of the true-start likelihood (Procrustes 0.0006-0.29), on the
+        bench's draw 0.974 / 0.033 against 0.956 / 0.134 without; the results of
+        the other experiments were measured without it.
     return_info : bool
         Also return a dict (stress of every start, missing fraction, iterations).
 
@@ -831,6 +858,7 @@ def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, scale='unit', n_starts=None
     Zs, stresses, iters = stress_mds(d, w, latent_dim, rng=rng, n_starts=n_starts,
                                      max_iter=max_iter, tol=tol, batch=batch,
                                      classical_start=bool(classical_start))
+    Zs_distance_units = Zs
     if scale == 'unit':
         Zs = _unit_rms(Zs)
     scores = None
@@ -841,6 +869,12 @@ def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, scale='unit', n_starts=None
         scores = np.array([scorer(Z) for Z in Zs])
         best = int(np.nanargmax(scores))
     Z = Zs[best]
+    steps = _decentre_steps(Y, decentre)
+    if steps:
+        Z = _decentre(Zs_distance_units[best], Y @ Y.T / Y.shape[1], lengthscale, steps,
+                      max_iter, tol)
+        if scale == 'unit':
+            Z = _unit_rms(Z[None])[0]
     if not return_info:
         return Z
     info = {
@@ -850,8 +884,39 @@ def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, scale='unit', n_starts=None
         'iterations': iters,
         'best_start': best,
         'scores': None if scores is None else scores.tolist(),
+        'decentre_steps': steps,
     }
     return Z, info
+
+
+def _decentre_steps(Y, decentre):
+    """Resolve the ``decentre`` option of :func:`mds` to a number of steps."""
+    if isinstance(decentre, str):
+        if decentre != 'auto':
+            raise ValueError(f"decentre must be 'auto' or an int >= 0, got {decentre!r}")
+        spread = np.maximum(Y.std(axis=0), np.finfo(float).tiny)
+        return 4 if np.all(np.abs(Y.mean(axis=0)) <= 1e-8 * spread) else 0
+    if isinstance(decentre, bool) or not isinstance(decentre, numbers.Integral) \
+            or decentre < 0:
+        raise ValueError(f"decentre must be 'auto' or an int >= 0, got {decentre!r}")
+    return int(decentre)
+
+
+def _decentre(Z, S, lengthscale, steps, max_iter, tol):
+    """Refine a GPLVM-MDS configuration (N, Q) of centred data (see :func:`mds`)."""
+    from latent_control.kernels import se
+    Z = np.asarray(Z, dtype=float)
+    diag = np.diag(S)
+    for _ in range(steps):
+        m = se(Z, None, 1.0, lengthscale).mean(axis=1)
+        mu = float(m.mean())
+        c = float(diag.mean()) / max(float(np.mean(1.0 - 2.0 * m + mu)), 1e-12)
+        d, w = _gram_dissimilarities(S + c * (m[:, None] + m[None, :] - mu), lengthscale)
+        if not np.any(w):
+            break
+        Zs, _, _ = _minimise_stress(Z[None], d, w, max_iter, tol)
+        Z = Zs[0] - Zs[0].mean(axis=0)
+    return Z
 
 
 # --------------------------------------------------------------------------------------

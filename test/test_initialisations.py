@@ -475,3 +475,24 @@ def test_completed_classical_start_exact_without_missing_and_finite_with():
 @pytest.mark.parametrize('n, expected', [(50, 20), (200, 20), (400, 5), (2000, 3)])
 def test_auto_starts(n, expected):
     assert ini.auto_starts(n) == expected
+
+
+def test_mds_decentring_recovers_centred_gp_data():
+    from latent_control.initialisations import mds
+    from latent_control.kernels import kernel_matrix, KernelParams
+    from latent_control.procrustes import procrustes_error
+    rng = np.random.default_rng(0)
+    Z = rng.standard_normal((100, 2))
+    K = kernel_matrix(Z, KernelParams(1.0, 1.41, 1e-12, 1e-7))
+    Y = np.linalg.cholesky(K) @ rng.standard_normal((100, 65))
+    Y = (Y - Y.mean(0)) / Y.std(0)
+    plain = procrustes_error(Z, mds(Y, 2, rng=0, n_starts=5))
+    Zd, info = mds(Y, 2, rng=0, n_starts=5, decentre='auto', return_info=True)
+    assert info['decentre_steps'] == 4
+    assert procrustes_error(Z, Zd) < 0.5 * plain
+    np.testing.assert_allclose(np.sqrt(np.mean(Zd ** 2)), 1.0)
+    assert mds(Y + 1.0, 2, rng=0, n_starts=2, decentre='auto', return_info=True)[1][
+        'decentre_steps'] == 0
+    for bad in ('yes', -1, True):
+        with pytest.raises(ValueError, match='decentre'):
+            mds(Y, 2, rng=0, n_starts=1, decentre=bad)
