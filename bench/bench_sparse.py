@@ -210,92 +210,247 @@ def work_scaling(N, D, M, n_eval, seed):
             'ms_per_eval': 1e3 * per_eval, 'peak_rss_mb': peak_rss_mb()}
 
 
-def work_accuracy(data, M, max_iter, seed):
-    """
-    Full GPLVM vs sparse model on one data set (N ~ 1,000).
+#: Issue 7 targets: sparse (M = 100) per-point log-likelihood and reconstruction error
+#: within 2 % of the full model's, Table 5.3 constraint fractions within 5 points.
+TARGET_REL = 0.02
+TARGET_POINTS = 5.0
+#: Fits of the full GPLVM are cached here (they dominate the sections' run time);
+#: the key includes the source of every module the fit depends on.
+CACHE_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'out', 'bench',
+                         'cache')
+CACHE_SOURCES = ('gplvm.py', 'kernels.py', 'initialisations.py', 'demonstrations.py',
+                 'encoders.py')
 
-    Two comparisons: independent fits from PCA (per-point data log-likelihood, the
-    bound for the sparse model, and training reconstruction RMSE), and the bound at
-    the full model's own latent points and hyperparameters with only the M inducing
-    inputs optimised (the approximation gap without optimisation luck).
+
+def accuracy_data(data, seed=0, n_test=200):
+    """
+    Return the training set and held-out postures of one accuracy data set.
+
+    ``synthetic``: a GPLVM draw (2-D latent, SE lengthscale 1.41, D = 20, noise 0.01)
+    of 1,000 + ``n_test`` points, split into 1,000 training and ``n_test`` held-out
+    postures. ``lwr_alpha``: the 36 x 28 = 1,008 postures with 0.01 x joint-std
+    noise (thesis Fig. 2.6); held out: ``n_test`` of the same postures with a fresh
+    noise draw. ``lwr_alpha_clean``: noise-free (no held-out set).
+
+    Returns
+    -------
+    dict
+        ``Y`` (N, D), ``seq`` (N,) or None, ``clean`` (N, D), ``Y_test`` and
+        ``clean_test`` (n_test, D) or None.
+
+    """
+    if data == 'synthetic':
+        Y, F = gplvm_samples(1000 + n_test, 20, seed=seed)
+        return {'Y': Y[:1000], 'seq': None, 'clean': F[:1000], 'Y_test': Y[1000:],
+                'clean_test': F[1000:]}
+    from latent_control.demonstrations import make_demonstrations
+    if data == 'lwr_alpha_clean':
+        demo = make_demonstrations('lwr_alpha', samples=28)
+        return {'Y': demo.Y, 'seq': demo.sequences, 'clean': demo.Y, 'Y_test': None,
+                'clean_test': None}
+    demo = make_demonstrations('lwr_alpha', samples=28, noise=0.01, seed=seed)
+    other = make_demonstrations('lwr_alpha', samples=28, noise=0.01, seed=seed + 1)
+    idx = np.sort(np.random.default_rng(seed).choice(len(other.Y), n_test, replace=False))
+    return {'Y': demo.Y, 'seq': demo.sequences, 'clean': demo.info['Y_clean'],
+            'Y_test': other.Y[idx], 'clean_test': other.info['Y_clean'][idx]}
+
+
+def _cache_key(*parts):
+    import hashlib
+    h = hashlib.sha1(json.dumps(parts, sort_keys=True).encode())
+    src = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'latent_control')
+    for name in CACHE_SOURCES:
+        with open(os.path.join(src, name), 'rb') as f:
+            h.update(f.read())
+    return h.hexdigest()[:16]
+
+
+def fit_model(kind, Y, seq, max_iter, seed, settings, cache_tag=None):
+    """
+    Fit the full (``kind='full'``) or sparse GPLVM from PCA; return (model, cpu seconds).
+
+    ``max_iter=None`` uses the class's default. Full fits with a ``cache_tag`` are
+    read from / written to :data:`CACHE_DIR` (set ``LC_BENCH_NO_CACHE=1`` to refit).
+    """
+    from latent_control.gplvm import GPLVM, load_model
+    from latent_control.sparse_gplvm import SparseGPLVM
+    path = None
+    if kind == 'full' and cache_tag is not None and not os.environ.get('LC_BENCH_NO_CACHE'):
+        key = _cache_key(cache_tag, max_iter, seed, settings)
+        path = os.path.join(CACHE_DIR, f'full_{key}.npz')
+        if os.path.exists(path):
+            model = load_model(path)
+            return model, float(model.metadata_['cpu_seconds'])
+    cls = GPLVM if kind == 'full' else SparseGPLVM
+    model = cls(2, init='pca', seed=seed, **settings)
+    t0 = time.process_time()
+    if max_iter is None:
+        model.fit(Y, seq)
+    else:
+        model.fit(Y, seq, max_iter=max_iter)
+    cpu = time.process_time() - t0
+    if path is not None:
+        os.makedirs(CACHE_DIR, exist_ok=True)
+        model.save(path, metadata={'cpu_seconds': cpu})
+    return model, cpu
+
+
+def model_figures(model, cpu, d):
+    """Per-point log-likelihood, reconstruction errors and cost of one fitted model."""
+    N = len(d['Y'])
+    mean, _ = model.decode(model.latent_)
+    out = {'cpu_seconds': cpu, 'n_iter': int(model.n_iter_), 'n_fev': int(model.n_fev_),
+           'converged': bool(model.converged_),
+           'loglik_per_point': model.log_likelihood(include_priors=False) / N,
+           'objective_per_point': model.log_likelihood() / N,
+           'reconstruction_rmse': rmse(mean, d['Y']), 'rmse_to_clean': rmse(mean, d['clean']),
+           'noise': float(model.kernel_.noise)}
+    if d['Y_test'] is not None:
+        Zt = model.encode(d['Y_test'], method='ml')
+        q, _ = model.decode(Zt)
+        out['heldout_rmse_to_clean'] = rmse(q, d['clean_test'])
+    return out
+
+
+def compare(full, sparse):
+    """
+    Relative differences sparse vs full and pass/fail against the issue's 2 % target.
+
+    Log-likelihood: ``(sparse - full) / |full|`` (positive: sparse better); errors:
+    ``sparse / full - 1`` (negative: sparse better). A comparison passes when the
+    sparse model is at most 2 % worse (being better is not a loss of accuracy).
+    """
+    out = {}
+    for key in ('loglik_per_point', 'objective_per_point'):
+        out[key] = (sparse[key] - full[key]) / abs(full[key])
+    for key in ('reconstruction_rmse', 'rmse_to_clean', 'heldout_rmse_to_clean'):
+        if key in full:
+            out[key] = sparse[key] / max(full[key], 1e-300) - 1.0
+    out['pass'] = {k: bool(v >= -TARGET_REL) if k.endswith('per_point') else bool(
+        v <= TARGET_REL) for k, v in out.items()}
+    out['cpu_ratio'] = full['cpu_seconds'] / max(sparse['cpu_seconds'], 1e-9)
+    return out
+
+
+def work_accuracy(data, M, protocols, seed):
+    """
+    Full GPLVM vs sparse model on one data set (N ~ 1,000), under several protocols.
+
+    ``protocols`` maps a name to ``[full max_iter, sparse max_iter]`` (None: the
+    class default). Both models start from the same PCA latent points and the same
+    initial hyperparameters. Also: the bound at the full model's latent points and
+    hyperparameters with only the M inducing inputs optimised (the approximation
+    gap without optimisation luck).
     """
     from scipy.optimize import minimize
-    from latent_control.gplvm import GPLVM
-    from latent_control.sparse_gplvm import (
-        BoundWorkspace, kmeans_inducing, sparse_bound, SparseGPLVM)
-    if data == 'synthetic':
-        (Y, clean), seq = gplvm_samples(1000, 20, seed=seed), None
-    else:
-        from latent_control.demonstrations import make_demonstrations
-        noise = 0.0 if data.endswith('clean') else 0.01
-        demo = make_demonstrations('lwr_alpha', samples=28, noise=noise)
-        Y, seq = demo.Y, demo.sequences
-        clean = demo.info.get('Y_clean', Y)
-    N = len(Y)
-    out = {'data': data, 'N': int(N), 'D': int(Y.shape[1]), 'M': M, 'max_iter': max_iter}
-    models = {}
-    runs = (('full', GPLVM, {}, max_iter), ('sparse', SparseGPLVM, {'n_inducing': M}, max_iter),
-            ('sparse_3x', SparseGPLVM, {'n_inducing': M}, 3 * max_iter))
-    for name, cls, kw, iters in runs:
-        t0 = time.perf_counter()
-        model = cls(2, init='pca', seed=seed, **kw).fit(Y, seq, max_iter=iters)
-        mean, _ = model.decode(model.latent_)
-        models[name] = model
-        out[name] = {'seconds': time.perf_counter() - t0,
-                     'loglik_per_point': model.log_likelihood(include_priors=False) / N,
-                     'reconstruction_rmse': rmse(mean, Y), 'rmse_to_clean': rmse(mean, clean),
-                     'noise': model.kernel_.noise,
-                     'n_fev': model.n_fev_}
-    f, s = out['full'], out['sparse']
-    out['loglik_rel_diff'] = abs(s['loglik_per_point'] - f['loglik_per_point']) / abs(
-        f['loglik_per_point'])
-    out['rmse_rel_diff'] = (s['reconstruction_rmse'] - f['reconstruction_rmse']) / max(
-        f['reconstruction_rmse'], 1e-300)
-    out['rmse_clean_rel_diff'] = (s['rmse_to_clean'] - f['rmse_to_clean']) / max(
-        f['rmse_to_clean'], 1e-300)
-    s3 = out['sparse_3x']
-    out['sparse_3x_loglik_rel_diff'] = (s3['loglik_per_point'] - f['loglik_per_point']) / abs(
-        f['loglik_per_point'])
-    out['sparse_3x_rmse_clean_rel_diff'] = (s3['rmse_to_clean'] - f['rmse_to_clean']) / max(
-        f['rmse_to_clean'], 1e-300)
-    full = models['full']
-    Z, p = full.latent_, full.kernel_
-    ws = BoundWorkspace(full._Yn, M, 2)
+    from latent_control.sparse_gplvm import BoundWorkspace, kmeans_inducing, sparse_bound
+    d = accuracy_data(data, seed)
+    N = len(d['Y'])
+    out = {'data': data, 'N': int(N), 'D': int(d['Y'].shape[1]), 'M': M, 'protocols': {}}
+    full_models = {}
+    for name, (it_full, it_sparse) in protocols.items():
+        if it_full not in full_models:
+            full_models[it_full] = fit_model('full', d['Y'], d['seq'], it_full, seed, {},
+                                             cache_tag=data)
+        fm, fcpu = full_models[it_full]
+        sm, scpu = fit_model('sparse', d['Y'], d['seq'], it_sparse, seed, {'n_inducing': M})
+        f, s = model_figures(fm, fcpu, d), model_figures(sm, scpu, d)
+        out['protocols'][name] = {'full': f, 'sparse': s, 'diff': compare(f, s)}
+    fm = full_models[max(full_models, key=lambda k: -1 if k is None else k)][0]
+    Z, p = fm.latent_, fm.kernel_
+    ws = BoundWorkspace(fm._Yn, M, 2)
 
     def fun(u):
         F, _, dU, _ = sparse_bound(None, Z, u.reshape(-1, 2), p, workspace=ws)
         return -F, -dU.ravel()
     res = minimize(fun, kmeans_inducing(Z, M, rng=seed).ravel(), jac=True, method='L-BFGS-B',
                    options={'maxiter': 300})
-    out['same_points_bound_per_point'] = -float(res.fun) / N
-    out['same_points_rel_gap'] = (f['loglik_per_point'] - out['same_points_bound_per_point']) \
-        / abs(f['loglik_per_point'])
+    exact = fm.log_likelihood(include_priors=False) / N
+    out['same_points'] = {'exact_per_point': exact, 'bound_per_point': -float(res.fun) / N,
+                          'rel_gap': (exact + float(res.fun) / N) / abs(exact)}
     return out
 
 
-def work_constraint(Ms, trials, n_samples, max_iter):
-    """Table 5.3 lwr_plane constraint fraction, full vs sparse with each M in Ms."""
-    from latent_control.demonstrations import constraint_error, make_demonstrations
-    from latent_control.gplvm import GPLVM
-    from latent_control.sparse_gplvm import SparseGPLVM
-    models = [('full', GPLVM, {})] + [(f'sparse_M{M}', SparseGPLVM, {'n_inducing': M})
-                                      for M in Ms]
-    res = {name: [] for name, _, _ in models}
+# ---------------------------------------------------------------------- constraint
+def fixed_point_sparse(full, Y, M, seed):
+    """
+    Sparse predictor at the full model's latent points and hyperparameters.
+
+    Only the M inducing inputs are optimised (the bound, 300 L-BFGS-B iterations from
+    k-means): what the approximation alone changes, without a different optimum.
+    """
+    from scipy.optimize import minimize
+    from latent_control.sparse_gplvm import (
+        BoundWorkspace, kmeans_inducing, sparse_bound, SparseGPLVM)
+    Z, p = full.latent_, full.kernel_
+    M = min(M, len(Z))
+    ws = BoundWorkspace(full._Yn, M, Z.shape[1])
+
+    def fun(u):
+        F, _, dU, _ = sparse_bound(None, Z, u.reshape(M, -1), p, workspace=ws)
+        return -F, -dU.ravel()
+    res = minimize(fun, kmeans_inducing(Z, M, rng=seed).ravel(), jac=True, method='L-BFGS-B',
+                   options={'maxiter': 300})
+    model = SparseGPLVM(Z.shape[1], init=Z, inducing=res.x.reshape(M, -1), kernel=p,
+                        n_inducing=M, optimise_inducing=False)
+    return model.fit(Y, max_iter=0)
+
+
+def _fraction_stats(values, full=None):
+    v = 100.0 * np.asarray(values)
+    out = {'mean_pct': float(v.mean()), 'std_pct': float(v.std()), 'per_trial': v.tolist()}
+    if full is not None:
+        diff = v - 100.0 * np.asarray(full)
+        out['diff_points'] = float(diff.mean())
+        out['diff_std_points'] = float(diff.std())
+        out['within'] = bool(abs(diff.mean()) <= TARGET_POINTS)
+        out['no_worse'] = bool(diff.mean() >= -TARGET_POINTS)
+    return out
+
+
+def work_constraint(task, n, Ms, trials, n_samples, protocols):
+    """
+    Table 5.3 constraint fractions, full vs sparse (each M in Ms), per protocol.
+
+    Per trial ``make_demonstrations(task, seed=trial, n=n)``; every model of a trial
+    samples its own latent box with the same seed (``100 + trial``); the fraction is
+    :func:`latent_control.experiments.constraints.constraint_fraction` (thesis
+    tolerances: 5 mm hands offset, 3 mm plane). ``protocols`` maps a name to
+    ``[full max_iter, sparse max_iter]`` (None: the class default). ``fixed``: the
+    sparse predictor at the full model's points of the first protocol.
+    """
+    from latent_control.demonstrations import make_demonstrations
+    from latent_control.experiments.constraints import constraint_fraction
+    res = {}
+    first = next(iter(protocols))
     for trial in range(trials):
-        demo = make_demonstrations('lwr_plane', seed=trial)
-        for name, cls, kw in models:
-            rng = np.random.default_rng(100 + trial)
-            model = cls(2, init='pca', seed=trial, **kw).fit(demo.Y, max_iter=max_iter)
-            lo, hi = model.latent_.min(0), model.latent_.max(0)
-            Zs = rng.uniform(lo, hi, size=(n_samples, 2))
-            q, _ = model.decode(Zs)
-            res[name].append(float(np.mean(constraint_error('lwr_plane', q) < 0.003)))
-    out = {'Ms': list(Ms), 'N': 100, 'trials': trials}
-    for name, v in res.items():
-        out[name] = {'mean_pct': 100 * float(np.mean(v)), 'std_pct': 100 * float(np.std(v)),
-                     'per_trial': v}
-        if name != 'full':
-            out[name]['diff_points'] = out[name]['mean_pct'] - out['full']['mean_pct']
+        demo = make_demonstrations(task, seed=trial, n=n)
+        for pname, (it_full, it_sparse) in protocols.items():
+            rows = res.setdefault(pname, {})
+            full, _ = fit_model('full', demo.Y, None, it_full, trial, {},
+                                cache_tag=f'{task}_{n}_{trial}')
+            runs = [('full', full)]
+            for M in Ms:
+                model, _ = fit_model('sparse', demo.Y, None, it_sparse, trial,
+                                     {'n_inducing': M})
+                runs.append((f'sparse_M{M}', model))
+                if pname == first:
+                    runs.append((f'fixed_M{M}', fixed_point_sparse(full, demo.Y, M, trial)))
+            for name, model in runs:
+                frac, _, _ = constraint_fraction(model, task, np.random.default_rng(100 + trial),
+                                                 n_samples=n_samples)
+                row = rows.setdefault(name, {'fraction': [], 'loglik': []})
+                row['fraction'].append(frac)
+                row['loglik'].append(model.log_likelihood(include_priors=False))
+    out = {'task': task, 'N': int(len(demo.Y)), 'Ms': list(Ms), 'trials': trials,
+           'protocols': {}}
+    for pname, rows in res.items():
+        full = rows['full']['fraction']
+        out['protocols'][pname] = {
+            'max_iter': list(protocols[pname]),
+            **{name: {**_fraction_stats(r['fraction'], None if name == 'full' else full),
+                      'loglik_mean': float(np.mean(r['loglik']))}
+               for name, r in rows.items()}}
     return out
 
 
@@ -365,19 +520,30 @@ def section_scaling(quick):
             'rss_mb_per_1000_points': mem_slope}
 
 
-def section_accuracy(quick):
-    """Sparse vs full at N ~ 1,000."""
-    it = 60 if quick else 500
-    sets = ('synthetic', 'lwr_alpha') if quick else ('synthetic', 'lwr_alpha',
-                                                     'lwr_alpha_clean')
-    return {'rows': [run_worker('accuracy', data=d, M=100, max_iter=it, seed=0)
+def section_accuracy(quick, long_iters=None):
+    """Sparse (M = 100) vs full at N ~ 1,000: equal iterations and each model's defaults."""
+    if quick:
+        protocols = {'equal_iterations': [60, 60], 'sparse_3x': [60, 180]}
+        sets = ('synthetic', 'lwr_alpha')
+    else:
+        protocols = {'equal_iterations': [500, 500], 'defaults': [None, None]}
+        sets = ('synthetic', 'lwr_alpha', 'lwr_alpha_clean')
+    if long_iters:
+        protocols['long'] = [long_iters, long_iters]
+    return {'rows': [run_worker('accuracy', data=d, M=100, protocols=protocols, seed=0)
                      for d in sets]}
 
 
 def section_constraint(quick):
-    """Table 5.3 lwr_plane constraint fractions, full vs sparse."""
-    return run_worker('constraint', Ms=[100, 50], trials=2 if quick else 5,
-                      n_samples=1000, max_iter=100 if quick else 300)
+    """Table 5.3 constraint fractions (lwr_plane, bimanual_arms), full vs sparse."""
+    if quick:
+        return {'rows': [run_worker('constraint', task='lwr_plane', n=None, Ms=[50],
+                                    trials=2, n_samples=1000,
+                                    protocols={'equal_iterations': [100, 100]})]}
+    protocols = {'equal_iterations': [500, 500], 'defaults': [None, None]}
+    rows = [run_worker('constraint', task=t, n=None, Ms=[100, 50], trials=5, n_samples=1000,
+                       protocols=protocols) for t in ('lwr_plane', 'bimanual_arms')]
+    return {'rows': rows}
 
 
 # ---------------------------------------------------------------------- output
@@ -414,35 +580,59 @@ def print_table(res):
               f'{s["time_loglog_slope_N_ge_5000"]:.2f}; all N: {s["time_loglog_slope_all"]:.2f};'
               f' memory {s["rss_mb_per_1000_points"]:.2f} MB per 1,000 points')
     if 'accuracy' in res:
-        print('\n4. sparse (M = 100) vs full GPLVM, N ~ 1,000, both from PCA; "same Z" = bound '
-              "at the full model's latent points and hyperparameters")
-        print(f'{"data":>15} {"full ll/N":>10} {"sparse ll/N":>12} {"rel":>7} {"same Z":>8} '
-              f'{"full rmse":>10} {"sparse rmse":>12} {"rel":>8} {"to clean":>9} {"rel":>8} '
-              f'{"full s":>7} {"sparse s":>8}')
-        for r in res['accuracy']['rows']:
-            f, s = r['full'], r['sparse']
-            print(f'{r["data"]:>15} {f["loglik_per_point"]:10.4f} {s["loglik_per_point"]:12.4f} '
-                  f'{100 * r["loglik_rel_diff"]:6.2f}% {100 * r["same_points_rel_gap"]:7.2f}% '
-                  f'{f["reconstruction_rmse"]:10.5f} {s["reconstruction_rmse"]:12.5f} '
-                  f'{100 * r["rmse_rel_diff"]:+7.2f}% {s["rmse_to_clean"]:9.5f} '
-                  f'{100 * r["rmse_clean_rel_diff"]:+7.2f}% {f["seconds"]:7.1f} '
-                  f'{s["seconds"]:8.1f}')
-        print('   rmse: to the fitted postures; "to clean": sparse model to the noise-free '
-              "postures, rel = against the full model's")
-        for r in res['accuracy']['rows']:
-            s3 = r['sparse_3x']
-            print(f'   {r["data"]}: sparse with 3x the iterations ({s3["seconds"]:.1f} s): '
-                  f'll/N {s3["loglik_per_point"]:.4f} ({100 * r["sparse_3x_loglik_rel_diff"]:+.2f}'
-                  f' % vs full), rmse to clean {s3["rmse_to_clean"]:.5f} '
-                  f'({100 * r["sparse_3x_rmse_clean_rel_diff"]:+.2f} %)')
+        print_accuracy(res['accuracy'])
     if 'constraint' in res:
-        c = res['constraint']
-        print(f'\n5. lwr_plane within 3 mm (Table 5.3), N = 100, {c["trials"]} trials: full '
-              f'{c["full"]["mean_pct"]:.1f} +- {c["full"]["std_pct"]:.1f} %')
-        for M in c['Ms']:
-            r = c[f'sparse_M{M}']
-            print(f'   sparse M = {M}: {r["mean_pct"]:.1f} +- {r["std_pct"]:.1f} % '
-                  f'({r["diff_points"]:+.1f} points)')
+        print_constraint(res['constraint'])
+
+
+def _flag(ok):
+    return 'pass' if ok else 'FAIL'
+
+
+def print_accuracy(acc):
+    """Print section 4: sparse vs full per data set and protocol, with pass/fail."""
+    print(f'\n4. sparse (M = 100) vs full GPLVM, N ~ 1,000, both from PCA; target: sparse at '
+          f'most {100 * TARGET_REL:.0f} % worse (ll/N: data term; obj/N: with priors; rmse: '
+          'training postures, to the noise-free ones, held-out encode-decode to noise-free)')
+    print(f'{"data":>15} {"protocol":>16} {"iters f/s":>10} {"cpu f/s":>12} '
+          f'{"ll/N f":>8} {"ll/N s":>8} {"d ll":>7} {"d obj":>7} {"d rmse":>7} '
+          f'{"d clean":>8} {"d held":>7}  verdict (ll, clean, held)')
+    for r in acc['rows']:
+        for pname, p in r['protocols'].items():
+            f, s, d = p['full'], p['sparse'], p['diff']
+            keys = [k for k in ('loglik_per_point', 'rmse_to_clean', 'heldout_rmse_to_clean')
+                    if k in d]
+            held = d.get('heldout_rmse_to_clean')
+            held_s = f'{100 * held:+6.1f}%' if held is not None else f'{"-":>7}'
+            print(f'{r["data"]:>15} {pname:>16} {f["n_iter"]:4d}/{s["n_iter"]:<5d} '
+                  f'{f["cpu_seconds"]:5.1f}/{s["cpu_seconds"]:<6.1f} '
+                  f'{f["loglik_per_point"]:8.3f} {s["loglik_per_point"]:8.3f} '
+                  f'{100 * d["loglik_per_point"]:+6.2f}% {100 * d["objective_per_point"]:+6.2f}% '
+                  f'{100 * d["reconstruction_rmse"]:+6.1f}% {100 * d["rmse_to_clean"]:+7.1f}% '
+                  f'{held_s}  ' + ' '.join(_flag(d['pass'][k]) for k in keys))
+        sp = r['same_points']
+        print(f'{"":>15} {"same points":>16} bound at the full fit\'s Z and hyperparameters: '
+              f'{sp["bound_per_point"]:.3f} vs exact {sp["exact_per_point"]:.3f} '
+              f'({-100 * sp["rel_gap"]:+.2f} %)')
+
+
+def print_constraint(con):
+    """Print section 5: Table 5.3 constraint fractions with pass/fail (5 points)."""
+    for r in con['rows']:
+        print(f'\n5. Table 5.3 {r["task"]} constraint fraction, N = {r["N"]}, {r["trials"]} '
+              f'trials; target: within {TARGET_POINTS:.0f} points of the full model ("fixed": '
+              "sparse predictor at the full fit's latent points and hyperparameters)")
+        for pname, p in r['protocols'].items():
+            f = p['full']
+            print(f'   {pname} (max_iter full/sparse {p["max_iter"][0]}/{p["max_iter"][1]}): '
+                  f'full {f["mean_pct"]:.1f} +- {f["std_pct"]:.1f} % (ll {f["loglik_mean"]:.0f})')
+            for name, s in p.items():
+                if name in ('full', 'max_iter'):
+                    continue
+                print(f'      {name:>12}: {s["mean_pct"]:5.1f} +- {s["std_pct"]:4.1f} % '
+                      f'({s["diff_points"]:+5.1f} +- {s["diff_std_points"]:.1f} points, ll '
+                      f'{s["loglik_mean"]:.0f}) within: {_flag(s["within"])}, '
+                      f'no worse: {_flag(s["no_worse"])}')
 
 
 def main(argv=None):
@@ -459,6 +649,8 @@ def main(argv=None):
                         help=f'comma-separated subset of {",".join(SECTIONS)}')
     parser.add_argument('--repeats', type=int, default=2,
                         help='interleaved repeats of each GPy comparison (best kept)')
+    parser.add_argument('--long-iters', type=int, default=None,
+                        help='accuracy: also compare both models at this many iterations')
     args = parser.parse_args(argv)
     wanted = [s for s in args.sections.split(',') if s]
     for s in wanted:
@@ -467,7 +659,7 @@ def main(argv=None):
     funcs = {'gpy': lambda: section_gpy(args.quick, args.repeats),
              'large': lambda: section_large(args.quick),
              'scaling': lambda: section_scaling(args.quick),
-             'accuracy': lambda: section_accuracy(args.quick),
+             'accuracy': lambda: section_accuracy(args.quick, args.long_iters),
              'constraint': lambda: section_constraint(args.quick)}
     res = {'quick': args.quick, 'load_average_start': os.getloadavg()[0]}
     for s in wanted:

@@ -48,13 +48,25 @@ from scipy.spatial import cKDTree
 
 __all__ = [
     'SparseGPLVM', 'SparsePosterior', 'sparse_bound', 'sparse_posterior', 'kmeans_inducing',
-    'make_gplvm', 'SPARSE_ABOVE',
+    'make_gplvm', 'SPARSE_ABOVE', 'default_max_iter',
 ]
 
 LOG2PI = float(np.log(2.0 * np.pi))
 
 #: :func:`make_gplvm` returns the sparse model for more than this many postures.
 SPARSE_ABOVE = 2000
+
+#: Default iteration budget of :meth:`SparseGPLVM.fit`: ``max_iter = FIT_BUDGET / N``
+#: clipped to [MIN_DEFAULT_ITER, MAX_DEFAULT_ITER], i.e. 2,000 iterations at N <= 1,000
+#: and the GPLVM's 500 from N = 4,000 on. An iteration costs O(N M^2), so the budget
+#: keeps the default fit's cost near that of 500 iterations at N = 4,000 (~5 s at
+#: N = 1,000 on one core, a quarter of the full GPLVM's 500 iterations). Synthetic GPLVM
+#: data, N = 1,000, M = 100 (bench_sparse accuracy data): bound/N 43.5 after 500
+#: iterations, 47.2 after 2,000 (full GPLVM: 44.1 after 500, 45.1 after 4,000); the fit
+#: has not stopped on its tolerance by then either.
+FIT_BUDGET = 2_000_000
+MIN_DEFAULT_ITER = 500
+MAX_DEFAULT_ITER = 2000
 
 #: Relative jitter (times ``variance + bias``) added to the diagonal of K_uu; 1e-6
 #: absolute at the default variance, the value GPy's VarDTC uses.
@@ -757,14 +769,19 @@ class SparseGPLVM(GPLVM):
         return f, g.copy()
 
     # ------------------------------------------------------------------ fitting
-    def fit(self, Y, sequences=None, max_iter=500, *, max_fun=None):
+    def fit(self, Y, sequences=None, max_iter=None, *, max_fun=None):
         """
         Fit latent points, inducing inputs and hyperparameters (bound maximisation).
 
         Arguments and return value as :meth:`latent_control.gplvm.GPLVM.fit` (``Y``
-        (N, D), ``sequences`` (N,) or None, ``max_iter``, ``max_fun``; returns self).
+        (N, D), ``sequences`` (N,) or None, ``max_iter``, ``max_fun``; returns self),
+        except that ``max_iter=None`` (default) is :func:`default_max_iter` (N):
+        2,000 iterations up to N = 1,000, then fewer, 500 from N = 4,000 (an
+        iteration costs O(N M^2), a quarter or less of the full GPLVM's).
         """
-        data = self._fit_data(Y, sequences, max_iter)
+        data = self._fit_data(Y, sequences, 0 if max_iter is None else max_iter)
+        if max_iter is None:
+            max_iter = default_max_iter(data[0].shape[0])
         if isinstance(self.init, str) and self.init == 'best':
             return self._fit_best(Y, data[3], max_iter, max_fun)
         t0 = time.perf_counter()
@@ -985,6 +1002,25 @@ class SparseGPLVM(GPLVM):
 
         model._restore_encoders(header, arrays, build)
         return model
+
+
+def default_max_iter(n_points):
+    """
+    Return the default L-BFGS-B iteration limit of a sparse fit to ``n_points`` postures.
+
+    Parameters
+    ----------
+    n_points : int
+        N.
+
+    Returns
+    -------
+    int
+        ``FIT_BUDGET // N`` clipped to [500, 2000].
+
+    """
+    n = max(int(n_points), 1)
+    return int(min(MAX_DEFAULT_ITER, max(MIN_DEFAULT_ITER, FIT_BUDGET // n)))
 
 
 def make_gplvm(latent_dim=2, *, n_points=None, sparse=None, **settings):

@@ -4,8 +4,8 @@ from latent_control.gplvm import gp_neg_log_likelihood, GPLVM, load_model
 from latent_control.kernels import cross_kernel, kernel_matrix, KernelParams
 from latent_control.model_file import ModelFileError
 from latent_control.sparse_gplvm import (
-    BoundWorkspace, kmeans_inducing, make_gplvm, SPARSE_ABOVE, sparse_bound, sparse_posterior,
-    SparseGPLVM)
+    BoundWorkspace, default_max_iter, kmeans_inducing, make_gplvm, SPARSE_ABOVE, sparse_bound,
+    sparse_posterior, SparseGPLVM)
 import numpy as np
 import pytest
 
@@ -355,6 +355,28 @@ def test_duplicate_postures_and_few_points():
     m = SparseGPLVM(2, n_inducing=100, seed=0).fit(Y, max_iter=20)
     assert m.inducing_.shape == (40, 2)        # M capped at N
     assert np.isfinite(m.log_likelihood())
+
+
+def test_default_iteration_budget_falls_with_n(monkeypatch):
+    assert default_max_iter(100) == 2000
+    assert default_max_iter(1000) == 2000
+    assert default_max_iter(2000) == 1000
+    assert default_max_iter(4000) == 500
+    assert default_max_iter(50000) == 500
+    import latent_control.sparse_gplvm as sg
+    seen = []
+
+    def spy(*args, options, **kwargs):
+        seen.append(options['maxiter'])
+        return minimize(*args, options={**options, 'maxiter': 3}, **kwargs)
+    minimize = sg.minimize
+    Y, _ = _synthetic(N=40, D=4)
+    monkeypatch.setattr(sg, 'minimize', spy)
+    SparseGPLVM(2, n_inducing=10, seed=0).fit(Y)
+    SparseGPLVM(2, n_inducing=10, seed=0).fit(Y, max_iter=7)
+    assert seen == [2000, 7]
+    with pytest.raises(ValueError, match='max_iter'):
+        SparseGPLVM(2, n_inducing=4).fit(Y, max_iter=-1)
 
 
 def test_make_gplvm_dispatch():
