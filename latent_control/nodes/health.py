@@ -34,11 +34,15 @@ class Health:
         Seconds between periodic ``/diagnostics`` messages.
     warn_throttle : float
         Minimum seconds between two logged warnings for the same rejection reason.
+    refresh : callable or None
+        Called with no arguments before every publication, to update fields that are
+        too costly to keep current at every message (the sim_driver's ``max_error``).
 
     """
 
-    def __init__(self, node, *, period=1.0, warn_throttle=2.0):
+    def __init__(self, node, *, period=1.0, warn_throttle=2.0, refresh=None):
         self._node = node
+        self._refresh = refresh
         self._warn_throttle = float(warn_throttle)
         self._last_warn = {}
         self.level = OK
@@ -87,6 +91,8 @@ class Health:
 
     def publish(self):
         """Publish ``/diagnostics`` and ``~/status`` now."""
+        if self._refresh is not None:
+            self._refresh()
         status = self.status_dict()
         diag = DiagnosticStatus()
         diag.level = _LEVEL_BYTES[self.level]

@@ -1,6 +1,7 @@
 """Conversions between ROS messages and numpy arrays (no validation logic here)."""
 
 from array import array
+import math
 
 import numpy as np
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
@@ -66,3 +67,74 @@ def float_array(values):
 
     """
     return array('d', np.ascontiguousarray(values, dtype=float).tobytes())
+
+
+class CachedExtractor:
+    """
+    ``joint_map.extract`` for a stream whose messages repeat the same names.
+
+    The name lookup runs once per distinct ``name`` list; later messages with the same
+    names only convert and place the values. A posture with a non-finite value (or a
+    changed name list, or mismatched lengths) takes ``joint_map.extract`` itself, so
+    results and ``RejectedInput`` errors are exactly the library's.
+
+    Parameters
+    ----------
+    joint_map : latent_control.joint_map.JointMap
+        The target order, D names.
+    allow_subset : bool
+        As ``JointMap.extract``: absent joints are NaN.
+
+    """
+
+    def __init__(self, joint_map, allow_subset=False):
+        self.joint_map = joint_map
+        self.allow_subset = bool(allow_subset)
+        self._names = None
+        self._index = None
+        self._identity = False
+        self._template = np.full(len(joint_map), np.nan)
+
+    def extract(self, names, positions):
+        """
+        Return the values of ``positions`` in the map's order.
+
+        Parameters
+        ----------
+        names : list of str, length K
+            ``msg.name``.
+        positions : sequence of float, length K
+            ``msg.position`` (``array('d')`` or list).
+
+        Returns
+        -------
+        numpy.ndarray, shape (D,)
+            A new array (NaN for absent joints when ``allow_subset``).
+
+        Raises
+        ------
+        latent_control.joint_map.RejectedInput
+            As ``JointMap.extract``.
+
+        """
+        if names != self._names or len(positions) != len(names):
+            return self._slow(names, positions)
+        vals = np.array(positions, dtype=float)
+        # the sum of finite values is finite unless it overflows; then the slow path
+        # decides (inf - inf and nan propagate)
+        if not math.isfinite(vals.sum()):
+            return self.joint_map.extract(names, positions, allow_subset=self.allow_subset)
+        if self._identity:
+            return vals
+        out = self._template.copy()
+        out[self._index] = vals
+        return out
+
+    def _slow(self, names, positions):
+        q = self.joint_map.extract(names, positions, allow_subset=self.allow_subset)
+        idx = self.joint_map.index(names, allow_subset=self.allow_subset)
+        self._names = list(names)
+        self._index = idx
+        self._identity = len(idx) == len(self.joint_map) and bool(
+            np.array_equal(idx, np.arange(len(idx))))
+        return q

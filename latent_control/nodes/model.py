@@ -73,6 +73,7 @@ encoded through scheduling hiccups; 1: only the newest, for control loops).
 """
 
 import json
+import math
 import os
 from pathlib import Path
 import sys
@@ -86,7 +87,7 @@ from latent_control.dataset import Dataset
 from latent_control.joint_map import JointMap, latent_names, RejectedInput
 from latent_control.nodes.deferred import call_on_executor, create_deferred_service, Deferred
 from latent_control.nodes.health import ERROR, Health, OK, WARN
-from latent_control.nodes.messages import COMMAND_QOS, float_array
+from latent_control.nodes.messages import CachedExtractor, COMMAND_QOS, float_array
 from latent_control.nodes.parameters import declare_parameters, Param
 from latent_control.nodes.runner import run_node
 from nav_msgs.msg import OccupancyGrid
@@ -432,7 +433,9 @@ class _Served:
         # and the values (safe: every callback of the node runs on one executor thread).
         self.latent_msg = JointState()
         self.latent_msg.name = list(self.latent_names)
-        self.joint_index_cache = (None, None)  # (names as last received, their indices)
+        # name lookups paid once per stream (same names in every message)
+        self.joint_states = CachedExtractor(self.joint_map)
+        self.latent_commands = CachedExtractor(self.latent_map)
 
 
 def model_joint_names(model):
@@ -475,6 +478,7 @@ class ModelNode(Node):
         self._max_variance = float(p['max_variance'])
         self._relative = bool(p['variance_relative'])
         self._command_msg = command_message(p['command_format'], p['trajectory_time'])
+        self._command_kind = p['command_format']
         self.latent_pub = self.create_publisher(JointState, 'latent_state', LATENT_QOS)
         msg_type = {'joint_state': JointState, 'float64_multi_array': Float64MultiArray,
                     'joint_trajectory': JointTrajectory}[p['command_format']]
@@ -588,7 +592,7 @@ class ModelNode(Node):
             self.health.count('joint_states_without_model')
             return
         try:
-            q = _extract_cached(s, msg.name, msg.position)
+            q = s.joint_states.extract(msg.name, msg.position)
         except RejectedInput as exc:
             self.health.reject('joint_states', exc.reason, exc.detail)
             return
@@ -597,7 +601,7 @@ class ModelNode(Node):
         except (ValueError, RuntimeError, np.linalg.LinAlgError) as exc:
             self.health.reject('joint_states', 'encoder_failed', str(exc))
             return
-        if not np.all(np.isfinite(z)):
+        if not math.isfinite(z.sum()):
             self.health.reject('joint_states', 'encoder_failed', 'non-finite latent point')
             return
         out = s.latent_msg
@@ -607,20 +611,21 @@ class ModelNode(Node):
         self.health.count('encoded')
 
     def _latent_point(self, s, msg):
+        names = msg.name
         n_pos = len(msg.position)
-        if len(msg.name) == 0:
+        if len(names) == 0:
             if n_pos != s.latent_dim:
                 raise RejectedInput('wrong_dimension',
                                     f'{n_pos} positions for a {s.latent_dim}-D latent space')
-            z = np.asarray(msg.position, dtype=float)
-            if not np.all(np.isfinite(z)):
+            z = np.array(msg.position, dtype=float)
+            if not math.isfinite(z.sum()):
                 raise RejectedInput('non_finite', 'non-finite latent coordinates')
             return z
-        if len(msg.name) == n_pos and n_pos != s.latent_dim and all(
-                n.startswith('latent_') for n in msg.name):
+        if len(names) == n_pos and n_pos != s.latent_dim and all(
+                n.startswith('latent_') for n in names):
             raise RejectedInput('wrong_dimension',
                                 f'{n_pos} latent axes for a {s.latent_dim}-D latent space')
-        return s.latent_map.extract(msg.name, msg.position)
+        return s.latent_commands.extract(names, msg.position)
 
     def _on_latent_command(self, msg):
         s = self.served
@@ -640,25 +645,28 @@ class ModelNode(Node):
                                f'predictive variance {gated:.3g} > {self._max_variance}')
             return
         q = mean[0, s.output_index]
-        if not np.all(np.isfinite(q)):
+        if not math.isfinite(q.sum()):
             self.health.reject('latent_command', 'decoder_failed', 'non-finite posture')
             return
-        self.command_pub.publish(self._command(s, q, msg.header.stamp))
+        self._send_command(s, q, msg.header.stamp)
         self.health.count('decoded')
 
-    def _command(self, s, q, stamp):
+    def _send_command(self, s, q, stamp):
         out = self._command_msg
         values = float_array(q)
-        if isinstance(out, JointState):
+        kind = self._command_kind
+        if kind == 'joint_state':
             out.header.stamp = stamp
-            out.name = s.output_joints
+            if out.name is not s.output_joints:
+                out.name = s.output_joints
             out.position = values
-        elif isinstance(out, Float64MultiArray):
+        elif kind == 'float64_multi_array':
             out.data = values
         else:
-            out.joint_names = s.output_joints
+            if out.joint_names is not s.output_joints:
+                out.joint_names = s.output_joints
             out.points[0].positions = values
-        return out
+        self.command_pub.publish(out)
 
     # ------------------------------------------------------------- services
     def _on_load(self, request, response):
@@ -766,26 +774,6 @@ def command_message(command_format, trajectory_time):
     point.time_from_start = Duration(sec=int(t), nanosec=int(round((t % 1.0) * 1e9)))
     out = JointTrajectory()
     out.points = [point]
-    return out
-
-
-def _extract_cached(served, names, positions):
-    """
-    Order a posture into the model's joint order, reusing the last message's indices.
-
-    Same result and errors as ``served.joint_map.extract(names, positions)``; a stream
-    with the same names in every message pays the name lookup once.
-    """
-    last_names, idx = served.joint_index_cache
-    if idx is None or names != last_names or len(positions) != len(names):
-        q = served.joint_map.extract(names, positions)
-        served.joint_index_cache = (list(names), served.joint_map.index(names))
-        return q
-    vals = np.asarray(positions, dtype=float)
-    if not np.all(np.isfinite(vals)):
-        return served.joint_map.extract(names, positions)  # raises with the bad names
-    out = np.empty(len(idx))
-    out[idx] = vals
     return out
 
 

@@ -63,6 +63,7 @@ the TD(0) settings ``episodes``, ``steps``, ``trials``, ``alpha``, ``gamma``,
 """
 
 import json
+import math
 import os
 from pathlib import Path
 import threading
@@ -72,7 +73,7 @@ from latent_control.blas_threads import set_blas_threads
 from latent_control.joint_map import JointMap, latent_names, RejectedInput
 from latent_control.nodes.deferred import call_on_executor, create_deferred_service, Deferred
 from latent_control.nodes.health import ERROR, Health, OK, STATUS_QOS, WARN
-from latent_control.nodes.messages import COMMAND_QOS, float_array
+from latent_control.nodes.messages import CachedExtractor, COMMAND_QOS, float_array
 from latent_control.nodes.model import load_model, prior_variance, stored_joint_names
 from latent_control.nodes.parameters import declare_parameters, Param
 from latent_control.nodes.runner import run_node
@@ -328,6 +329,8 @@ class PolicyNode(Node):
         self._max_variance = float(p['max_variance'])
         self._relative = bool(p['variance_relative'])
         self._out = JointState()  # reused: every callback runs on one executor thread
+        self._latent_states = None
+        self._goal_tolerance = float(p['goal_tolerance'])
         if self._event_driven:
             # steps run in _on_latent_state; a slow timer only ends a run whose
             # latent_state stream stopped (timeout)
@@ -361,6 +364,7 @@ class PolicyNode(Node):
         self.model, self.joint_map, self.model_stamp = model, JointMap(names), stamp
         self.prior_variance = prior_variance(model)
         self.latent_map = JointMap(latent_names(q))
+        self._latent_states = CachedExtractor(self.latent_map)
         self._out.name = list(self.latent_map.names)
         self.model_error = None
         self.get_logger().info(f'loaded model {path} (N={model.latent_.shape[0]}, Q={q})')
@@ -441,11 +445,12 @@ class PolicyNode(Node):
         if self.latent_map is None:
             self.health.count('latent_state_without_model')
             return
+        names = msg.name
         try:
-            if len(msg.name) != len(self.latent_map) and len(msg.name) == len(msg.position):
-                raise RejectedInput('wrong_dimension', f'{len(msg.name)} latent axes for a '
+            if len(names) != len(self.latent_map) and len(names) == len(msg.position):
+                raise RejectedInput('wrong_dimension', f'{len(names)} latent axes for a '
                                     f'{len(self.latent_map)}-D model')
-            z = self.latent_map.extract(msg.name, msg.position)
+            z = self._latent_states.extract(names, msg.position)
         except RejectedInput as exc:
             self.health.reject('latent_state', exc.reason, exc.detail)
             return
@@ -519,9 +524,10 @@ class PolicyNode(Node):
             dmp = run['dmp']
             z_cmd = dmp.step(dt, y=z_meas if self._closed_loop else None)
             run['last'] = z_cmd
-            dist = float(np.linalg.norm(z_meas - run['goal']))
+            diff = z_meas - run['goal']
+            dist = math.sqrt(float(diff.dot(diff)))
             run['distance'] = dist
-            done = dmp.time * dmp.tau >= dmp.duration_ and dist <= self.params['goal_tolerance']
+            done = dmp.time * dmp.tau >= dmp.duration_ and dist <= self._goal_tolerance
         else:
             z_from = z_meas if self._closed_loop else run['last']
             z_cmd = self.controller.next_point(z_from)
@@ -535,7 +541,8 @@ class PolicyNode(Node):
             run['reached'] = True
             self._finish('reached')
             return
-        if time.monotonic() - run['t0'] > run['timeout']:
+        now = time.monotonic()
+        if now - run['t0'] > run['timeout']:
             run['reached'] = bool(run.get('within', False))
             self._finish('timeout')
             return

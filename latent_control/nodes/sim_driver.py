@@ -24,10 +24,12 @@ Response (:mod:`latent_control.robots.tracking`): ``first_order`` (default) reac
 arrives for ``command_timeout`` seconds (0 disables), the joints hold where they are.
 """
 
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose, PoseArray
 from latent_control.joint_map import JointMap, RejectedInput
 from latent_control.nodes.health import Health, OK, WARN
-from latent_control.nodes.messages import COMMAND_QOS, JOINT_STATES_QOS
+from latent_control.nodes.messages import CachedExtractor, COMMAND_QOS, float_array, \
+    JOINT_STATES_QOS
 from latent_control.nodes.parameters import declare_parameters, Param
 from latent_control.nodes.runner import run_node
 from latent_control.robots import make_robot, ROBOTS
@@ -105,11 +107,22 @@ class SimDriverNode(Node):
         self.rng = np.random.default_rng(p['seed'])
         self.period = 1.0 / p['rate']
         self.state = 'holding'
-        self._last_command = None
-        self._last_tick = None
         self._tick = 0
-
-        self.health = Health(self)
+        # hot-path state: parameters read once, times as integer nanoseconds of the node
+        # clock, one reused joint_states message (every callback runs on one thread)
+        self._clock = self.get_clock()
+        self._last_command_ns = None
+        self._last_tick_ns = None
+        self._max_dt = 5.0 * self.period
+        self._timeout = p['command_timeout']
+        self._noise_std = p['noise_std']
+        self._decimation = p['end_effector_decimation']
+        self._commands = CachedExtractor(self.joints, allow_subset=True)
+        self._state_msg = JointState()
+        self._state_msg.header.frame_id = p['frame_id']
+        self._state_msg.name = list(self.robot.joint_names)
+        # max_error is computed when the status is published, not at every tick
+        self.health = Health(self, refresh=self._refresh_status)
         self.health.counters.update({'commands': 0, 'clamped': 0, 'resets': 0, 'timeouts': 0})
         self.state_pub = self.create_publisher(JointState, 'joint_states', JOINT_STATES_QOS)
         self.eff_pub = self.create_publisher(PoseArray, '~/end_effectors', 10)
@@ -127,22 +140,22 @@ class SimDriverNode(Node):
     # ------------------------------------------------------------------ inputs
     def _on_command(self, msg):
         try:
-            target = self.joints.extract(msg.name, msg.position, allow_subset=True)
+            target = self._commands.extract(msg.name, msg.position)
         except RejectedInput as exc:
             self.health.reject('joint_command', exc.reason, exc.detail)
             return
         clamped = self.plant.set_target(target)
         self.health.count('commands')
-        if np.any(clamped):
+        if clamped.any():
             self.health.count('clamped')
-        self._last_command = self.get_clock().now()
+        self._last_command_ns = self._clock.now().nanoseconds
         if self.state != 'tracking':
             self.state = 'tracking'
             self.health.set(OK, 'tracking', state=self.state)
 
     def _on_reset(self, request, response):
         self.plant.reset()
-        self._last_command = None
+        self._last_command_ns = None
         self.state = 'holding'
         self.health.count('resets')
         self.health.set(OK, 'reset to initial positions', state=self.state)
@@ -153,33 +166,33 @@ class SimDriverNode(Node):
 
     # -------------------------------------------------------------------- tick
     def _on_tick(self):
-        now = self.get_clock().now()
-        if self._last_tick is None:
+        now = self._clock.now().nanoseconds
+        if self._last_tick_ns is None:
             dt = self.period
         else:
-            dt = (now - self._last_tick).nanoseconds * 1e-9
-            dt = min(max(dt, 0.0), 5.0 * self.period)
-        self._last_tick = now
-        timeout = self.params['command_timeout']
-        if (self.state == 'tracking' and timeout > 0 and self._last_command is not None
-                and (now - self._last_command).nanoseconds * 1e-9 > timeout):
+            dt = min(max((now - self._last_tick_ns) * 1e-9, 0.0), self._max_dt)
+        self._last_tick_ns = now
+        timeout = self._timeout
+        if (self.state == 'tracking' and timeout > 0 and self._last_command_ns is not None
+                and (now - self._last_command_ns) * 1e-9 > timeout):
             self.plant.hold()
             self.state = 'holding'
             self.health.count('timeouts')
             self.health.set(WARN, f'no command for {timeout:g} s: holding position',
                             state=self.state)
         self.plant.step(dt)
-        stamp = now.to_msg()
-        msg = JointState()
-        msg.header.stamp = stamp
-        msg.header.frame_id = self.params['frame_id']
-        msg.name = list(self.robot.joint_names)
-        msg.position = self.plant.measure(self.rng, self.params['noise_std']).tolist()
-        msg.velocity = self.plant.velocity.tolist()
+        msg = self._state_msg
+        sec, nanosec = divmod(now, 1_000_000_000)
+        msg.header.stamp.sec = sec
+        msg.header.stamp.nanosec = nanosec
+        msg.position = float_array(self.plant.measure(self.rng, self._noise_std))
+        msg.velocity = float_array(self.plant.velocity)
         self.state_pub.publish(msg)
-        if self._tick % self.params['end_effector_decimation'] == 0:
-            self.eff_pub.publish(self._end_effectors(stamp))
+        if self._tick % self._decimation == 0:
+            self.eff_pub.publish(self._end_effectors(Time(sec=sec, nanosec=nanosec)))
         self._tick += 1
+
+    def _refresh_status(self):
         self.health.fields['max_error'] = float(
             np.max(np.abs(self.plant.target - self.plant.position)))
 
