@@ -743,7 +743,7 @@ def auto_starts(n_points):
 
 def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, scale='unit', n_starts=None,
         classical_start=True, max_iter=500, tol=1e-10, batch=1, select='stress', score=None,
-        kernel=None, latent_prior=True, decentre=0, return_info=False):
+        kernel=None, latent_prior=True, decentre='auto', return_info=False):
     """
     GPLVM-MDS: weighted-Stress MDS of the SE-kernel distances (thesis 3.1.3-3.2.1).
 
@@ -820,16 +820,14 @@ def mds(Y, latent_dim, *, rng=None, lengthscale=1.0, scale='unit', n_starts=None
         Hyperparameters of the built-in likelihood (default ``KernelParams()``).
     latent_prior : bool
         Include the N(0, I) latent prior in the built-in likelihood.
-    decentre : int or 'auto'
-        Number of decentring steps (see above; default 0, the thesis's method);
-        ``'auto'``: 4 when every column of ``Y`` has mean 0 (to 1e-8 of its std, as
-        the GPLVM's normalised data), else 0. Opt in with
-        ``GPLVM(init='mds', init_options={'decentre': 'auto'})``. It is not the
-        default because it did not make the *fits* reach the optimum: on the same 6
-        draws, GPLVM fits (2,000 iterations) from the decentred configuration ended
-        at 0.965-1.004 of the true-start likelihood (Procrustes 0.0006-0.29), on the
-        bench's draw 0.974 / 0.033 against 0.956 / 0.134 without; the results of
-        the other experiments were measured without it.
+    decentre : 'auto' or int
+        Number of decentring steps (see above). ``'auto'`` (default): 4 when every
+        column of ``Y`` has mean 0 (to 1e-8 of its std, as the GPLVM's normalised
+        data), else 0; 0 is the thesis's method. Measured on the 6 draws above,
+        GPLVM fits (default settings, normalised data, 8,000 iterations, when the
+        fits have levelled off): from the decentred configuration 5 of 6 end within
+        2 % of the true-start likelihood with a Procrustes error below 0.02
+        (ratios 0.98-1.00), without decentring 2 of 6 (ratios down to 0.56).
     return_info : bool
         Also return a dict (stress of every start, missing fraction, iterations).
 

@@ -486,8 +486,8 @@ def test_mds_decentring_recovers_centred_gp_data():
     K = kernel_matrix(Z, KernelParams(1.0, 1.41, 1e-12, 1e-7))
     Y = np.linalg.cholesky(K) @ rng.standard_normal((100, 65))
     Y = (Y - Y.mean(0)) / Y.std(0)
-    plain = procrustes_error(Z, mds(Y, 2, rng=0, n_starts=5))
-    Zd, info = mds(Y, 2, rng=0, n_starts=5, decentre='auto', return_info=True)
+    plain = procrustes_error(Z, mds(Y, 2, rng=0, n_starts=5, decentre=0))
+    Zd, info = mds(Y, 2, rng=0, n_starts=5, return_info=True)
     assert info['decentre_steps'] == 4
     assert procrustes_error(Z, Zd) < 0.5 * plain
     np.testing.assert_allclose(np.sqrt(np.mean(Zd ** 2)), 1.0)

@@ -136,20 +136,20 @@ def reconstruction_errors(*, lengthscales=DEFAULT_LENGTHSCALES, dims=DEFAULT_DIM
             'repetitions': int(repetitions), 'n_starts': int(n_starts), **table}
 
 
-def _fit(Y, init, seed, max_iter, protocol, warmup):
-    """Fit a GPLVM (no normalisation) from an (N, Q) start with one of the protocols."""
+def _fit(Y, init, seed, max_iter, protocol, warmup, normalise):
+    """Fit a GPLVM from an (N, Q) start with one of the protocols (``normalise`` as given)."""
     from latent_control.gplvm import GPLVM
     if protocol == 'two-stage' and max_iter > warmup:
-        first = GPLVM(2, init=init, seed=seed, normalise=False, fixed=True)
+        first = GPLVM(2, init=init, seed=seed, normalise=normalise, fixed=True)
         first.fit(Y, max_iter=warmup)
         init, max_iter = first.latent_, max_iter - warmup
-    return GPLVM(2, init=init, seed=seed, normalise=False).fit(Y, max_iter=max_iter)
+    return GPLVM(2, init=init, seed=seed, normalise=normalise).fit(Y, max_iter=max_iter)
 
 
-def better_optima(*, seeds=(0, 1, 2), max_iter=2000, n_points=100, n_dims=65,
+def better_optima(*, seeds=(0, 1, 2), max_iter=8000, n_points=100, n_dims=65,
                   lengthscale=1.41, inits=('pca', 'mds', 'isomap', 'true'),
                   protocols=('joint', 'two-stage'), warmup=300, ratio_tol=0.02,
-                  procrustes_tol=0.02):
+                  procrustes_tol=0.02, normalise=False):
     """
     Fit the GPLVM from several initialisations on synthetic data (issue 3).
 
@@ -160,6 +160,12 @@ def better_optima(*, seeds=(0, 1, 2), max_iter=2000, n_points=100, n_dims=65,
     3.4.2 did), then everything for the rest of the budget. ``'best'`` in the
     summary is, per data set, the fit with the highest likelihood among the
     non-true initialisations (what ``GPLVM(init='best')`` does).
+
+    The default budget is 8,000 iterations because these fits converge slowly
+    (the noise variance heads for 1e-7, K's condition number up): at 2,000 even
+    the true start has not levelled off and starts that end at the true-start
+    likelihood by 8,000 were still 2-4 % below it (e.g. MDS on the first draw,
+    normalised: 0.974 at 2,000, 1.002 at 6,000).
 
     Parameters
     ----------
@@ -181,6 +187,10 @@ def better_optima(*, seeds=(0, 1, 2), max_iter=2000, n_points=100, n_dims=65,
         A fit *reaches the optimum* when its log-likelihood is within
         ``ratio_tol`` (relative) of the true start's and its Procrustes error is
         below ``procrustes_tol`` (the issue's 2 % and 0.02).
+    normalise : bool
+        False (default): the raw draws, as the thesis's synthetic experiments;
+        True: the GPLVM's default centring and scaling (the MDS start is then
+        decentred, :func:`latent_control.initialisations.mds`).
 
     Returns
     -------
@@ -205,14 +215,14 @@ def better_optima(*, seeds=(0, 1, 2), max_iter=2000, n_points=100, n_dims=65,
         for name in inits:
             start = time.perf_counter()
             before = GPLVM(2, init=Z if name == 'true' else name, seed=seed,
-                           normalise=False).fit(Y, max_iter=0)
+                           normalise=normalise).fit(Y, max_iter=0)
             starts[name] = (before, time.perf_counter() - start)
         for protocol in protocols:
             results = {}
             for name in inits:
                 before, init_seconds = starts[name]
                 start = time.perf_counter()
-                model = _fit(Y, before.latent_, seed, max_iter, protocol, warmup)
+                model = _fit(Y, before.latent_, seed, max_iter, protocol, warmup, normalise)
                 results[name] = {
                     'seed': int(seed), 'protocol': protocol, 'init': name,
                     'loglik_before': before.log_likelihood(include_priors=False),
@@ -251,7 +261,7 @@ def better_optima(*, seeds=(0, 1, 2), max_iter=2000, n_points=100, n_dims=65,
             }
     return {'runs': runs, 'summary': summary, 'max_iter': int(max_iter),
             'warmup': int(warmup), 'N': int(n_points), 'D': int(n_dims),
-            'lengthscale': lengthscale, 'ratio_tol': ratio_tol,
+            'lengthscale': lengthscale, 'ratio_tol': ratio_tol, 'normalise': bool(normalise),
             'procrustes_tol': procrustes_tol}
 
 
@@ -311,7 +321,8 @@ def run(args):
         grid.update(repetitions=12, n_starts=int(getattr(args, 'starts', None) or 20))
         n_sets = int(getattr(args, 'data_sets', None) or 6)
         optima = {'seeds': tuple(seed + s for s in range(n_sets)),
-                  'max_iter': int(getattr(args, 'max_iter', None) or 2000)}
+                  'max_iter': int(getattr(args, 'max_iter', None) or 8000),
+                  'normalise': bool(getattr(args, 'normalise', False))}
     start = time.perf_counter()
     table = reconstruction_errors(seed=seed, **grid)
     table['seconds'] = round(time.perf_counter() - start, 3)
@@ -335,7 +346,10 @@ def add_commands(subparsers):
                    help="the thesis's full grid: 5 lengthscales x 10 dimensionalities")
     p.add_argument('--starts', type=int, default=None, help='Stress starts R (default 20)')
     p.add_argument('--max-iter', dest='max_iter', type=int, default=None,
-                   help='GPLVM iterations of the better-optima fits (default 2000)')
+                   help='GPLVM iterations of the better-optima fits (default 8000)')
+    p.add_argument('--normalise', action='store_true',
+                   help='better-optima fits on centred and scaled data (the GPLVM default) '
+                        'instead of the raw draws')
     p.add_argument('--data-sets', dest='data_sets', type=int, default=None,
                    help='synthetic data sets of the better-optima fits (default 6)')
     p.add_argument('--no-optima', dest='no_optima', action='store_true',
