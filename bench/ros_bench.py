@@ -10,6 +10,20 @@ import sys
 import numpy as np
 
 
+PROFILE_MAIN = """
+import cProfile, runpy, sys, time
+out, script = sys.argv[1], sys.argv[2]
+sys.argv = sys.argv[2:]
+profiler = cProfile.Profile(time.thread_time)
+profiler.enable()
+try:
+    runpy.run_path(script, run_name='__main__')
+finally:
+    profiler.disable()
+    profiler.dump_stats(out)
+"""
+
+
 def cpu_seconds(pid):
     """Return user + system CPU seconds of a process."""
     with open(f'/proc/{pid}/stat') as handle:
@@ -72,7 +86,9 @@ class Graph:
         path = str(Path(sys.executable).parent / exe)
         args = [path]
         if profile and self.profile_dir is not None:
-            args = [sys.executable, '-m', 'cProfile', '-o',
+            # CPU time of the main thread (where the executor runs the callbacks), not
+            # wall time: idle waits and preemption by other processes do not count
+            args = [sys.executable, '-c', PROFILE_MAIN,
                     str(Path(self.profile_dir) / f'{exe}.prof'), path]
         args.append('--ros-args')
         for key, value in params.items():

@@ -16,7 +16,8 @@ Topics and services (names relative, remappable):
   at every ``end_effector_decimation``-th tick;
 - service ``~/reset`` (``std_srvs/Trigger``): back to ``initial_positions`` at rest;
 - ``/diagnostics`` and ``~/status`` (JSON: state ``tracking`` / ``holding``, counters,
-  rejections, ``max_error`` to the target).
+  rejections, ``max_error`` to the target, ``ticks``: joint_states published so far;
+  both fields are read when the status is published, once a second).
 
 Response (:mod:`latent_control.robots.tracking`): ``first_order`` (default) reaches
 99 % of a step after ``4.61 time_constant`` (0.46 s at the default 0.1 s);
@@ -195,6 +196,7 @@ class SimDriverNode(Node):
     def _refresh_status(self):
         self.health.fields['max_error'] = float(
             np.max(np.abs(self.plant.target - self.plant.position)))
+        self.health.fields['ticks'] = self._tick
 
     def _end_effectors(self, stamp):
         array = PoseArray()
