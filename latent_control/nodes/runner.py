@@ -13,19 +13,32 @@ the environment variable ``LATENT_CONTROL_EXECUTOR``:
 
 Both run the node's callbacks one at a time on the main thread (the hot paths reuse
 their output messages on that assumption); the worker threads of ``~/fit`` and
-``~/train`` only hand their result back through a ``Future`` awaited in a coroutine.
+``~/train`` hand their result back to that thread (``executor.create_task``).
 ``MultiThreadedExecutor`` is not offered: it lost 73 % of a 1 kHz stream here
 (``docs/ros-env.md``). The EventsExecutor is spun from the main thread only (spun
 from a background thread it froze a process beyond signals).
 
-Why ``events`` is the default (measured on the 2-core machine, same run, per
-1,000 messages / s): the SingleThreadedExecutor spends most of a node's CPU in its
-Python wait-set bookkeeping (``_wait_for_ready_callbacks``, ``Waitable.__add__``,
-``contextlib``); the EventsExecutor removes it (see ``bench/bench_loop.py`` and
-the README for the loop figures). Every node test (services, coroutine services
-with worker threads, parameters, timers, ``/diagnostics``, SIGINT/SIGTERM exit code
-0) passes with either executor; ``test/test_runner.py`` runs the process tests with
-both.
+Why ``events`` is the default (measured on the shared 2-core machine, each pair in one
+sitting; absolute figures vary with the other work there): a 1 kHz timer publishing a
+JointState cost 9-13 % of a core with the EventsExecutor and 39 % with the
+SingleThreadedExecutor, whose time goes to its Python wait-set bookkeeping
+(``_wait_for_ready_callbacks``, ``Waitable.__add__``, ``contextlib``); ``sim_driver``
+alone at 1 kHz published 957 Hz at 22 % of a core against 772 Hz at 48 % (load 5.6);
+the full loop of ``bench/bench_loop.py --seconds 20`` delivered 502 against 279
+joint_command / s, p99 stamp-to-command latency 7.8 against 11.7 ms (load 8-9.6).
+
+Two limits of the PyPI rclpy 7.1.6 EventsExecutor shape this module and the nodes:
+``spin()`` busy-loops in C++ without running any callback (a 100 Hz timer never
+fired, a full core used, SIGINT ignored), so both executors are driven by the same
+``spin_once`` loop (:func:`spin`); and it supports neither guard conditions nor
+coroutine service callbacks, so ``~/fit`` and ``~/train`` answer through
+:mod:`latent_control.nodes.deferred`. It handles SIGINT and SIGTERM itself (the
+context is shut down, the loop ends, the exit code is 0). The node tests pass with
+either executor (their node processes run under ``LATENT_CONTROL_EXECUTOR``; the
+in-process ones under the harness's SingleThreadedExecutor), and
+``test/test_runner.py`` runs node processes (services, deferred services with worker
+threads, parameters, timers, ``/diagnostics``, SIGINT/SIGTERM exit 0) and a deferred
+service in-process with both.
 """
 
 import os
@@ -102,10 +115,9 @@ def spin(executor, context, timeout=SPIN_TIMEOUT):
     """
     Spin ``executor`` in this thread until ``context`` shuts down.
 
-    ``EventsExecutor.spin()`` of the PyPI rclpy 7.1.6 busy-loops in C++ without ever
-    running a callback (measured: a 100 Hz timer never fired, a full core used, SIGINT
-    ignored), while its ``spin_once`` works; so both executors are driven by the same
-    ``spin_once`` loop. The timeout only bounds how late a shutdown is noticed.
+    ``EventsExecutor.spin()`` of the PyPI rclpy 7.1.6 never runs a callback (see the
+    module docstring) while its ``spin_once`` works, so both executors are driven by
+    this loop. The timeout only bounds how late a shutdown is noticed.
 
     Parameters
     ----------
