@@ -155,6 +155,10 @@ def test_tasks_settings(name):
         assert (task.alpha, task.gamma, task.beta, task.dt) == (0.8, 0.99, 20.0, 0.05)
         assert task.theta == (0.35 if name == 'bimanual_arms' else 4.0)
         assert (task.episodes, task.steps, task.diagonals) == (5000, 1000, True)
+    # the terminal-point update: measured to help on the hands task, to hurt on the others
+    assert task.terminal_update == (('obstacle', 'boundary', 'constraint', 'variance')
+                                    if name == 'bimanual_hands' else ())
+    assert task.settings()['terminal_update'] == list(task.terminal_update)
     # the demonstrations keep the constraint and the target is one of them
     assert task.constraint_error(task.Y).max() < 1e-9
     assert task.rewards(task.target[None])[0] == pytest.approx(1.0)
@@ -218,3 +222,28 @@ def test_terminal_update_teaches_obstacle_values(hands):
                         eval_steps=2, terminal_update=update)
         v[update] = res.value_functions[0].value(res.env.encode(inside)).mean()
     assert v[True] < v[False] - 1.0
+
+
+def test_terminal_update_by_reason(hands):
+    """Only the named termination reasons get the terminal-point update."""
+    task = hands.with_settings(latent_action_magnitude=1.0, steps=60, start_std=0.05,
+                               start_mean=np.array([0.5, 0.85, 0.6, 0.85]))
+    inside = np.array([[0.5, 0.7, 0.6, 0.7], [0.4, 0.72, 0.5, 0.72], [0.6, 0.73, 0.7, 0.73]])
+    v, R = {}, {}
+    for update in (True, ('obstacle',), ('boundary', 'constraint', 'variance'), ()):
+        res = train_td0(HandsLatent(), task, episodes=40, trials=1, seed=2, eval_starts=2,
+                        eval_steps=2, terminal_update=update)
+        v[update] = res.value_functions[0].value(res.env.encode(inside)).mean()
+        R[update] = res.episode_rewards[0, :8]
+    # the first episodes here end in the obstacle: they learn the same with the update for
+    # that reason alone as with all reasons, and the same with the other reasons as without
+    np.testing.assert_array_equal(R[('obstacle',)], R[True])
+    np.testing.assert_array_equal(R[('boundary', 'constraint', 'variance')], R[()])
+    assert not np.array_equal(R[('obstacle',)], R[()])
+    assert v[('obstacle',)] < v[()] - 0.5
+    # the task's own default is used when the setting is not given
+    res = train_td0(HandsLatent(), task.with_settings(terminal_update=()), episodes=40,
+                    trials=1, seed=2, eval_starts=2, eval_steps=2)
+    assert res.value_functions[0].value(res.env.encode(inside)).mean() == pytest.approx(v[()])
+    with pytest.raises(ValueError, match='terminal_update'):
+        train_td0(HandsLatent(), task, episodes=1, steps=1, terminal_update=('wall',))

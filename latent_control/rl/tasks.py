@@ -48,6 +48,9 @@ Choices where the thesis is silent (and why)
   middle; ``lwr_plane``: the wall covers ``t`` from below up to 20 % of the range
   above the median, so the arm reaches *around* it. Constraint tolerances 0.005 m
   (hands 0.1 +- 0.005 m apart, Table 5.3) and 0.003 m (3 mm from the plane).
+- ``terminal_update``: every termination reason on ``bimanual_hands``, none on
+  ``bimanual_arms`` and ``lwr_plane`` (measurements in
+  :mod:`latent_control.rl.training`).
 - Success (greedy evaluation): the task-space distance to the target falls below
   ``success_radius`` (0.1 m for the hands tasks' 4-vector; 5 % of the larger demo
   extent for ``lwr_plane``) before the episode is terminated or runs out of steps.
@@ -119,6 +122,9 @@ class Task:
         m, task space.
     learners : tuple of str
         Learners the experiment compares.
+    terminal_update : tuple of str
+        Termination reasons whose end point also gets the terminal-point value
+        update of :func:`latent_control.rl.training.train_td0` (empty: none).
 
     """
 
@@ -151,6 +157,7 @@ class Task:
     full_grid: int = 20
     success_radius: float = 0.1
     learners: tuple = ('gplvm',)
+    terminal_update: tuple = ('obstacle', 'boundary', 'constraint', 'variance')
     demo_seed: int = 0
     info: dict = field(default_factory=dict)
 
@@ -345,6 +352,7 @@ class Task:
                 'action_magnitude', 'latent_action_magnitude', 'diagonals', 'latent_grid',
                 'full_grid', 'success_radius']
         out = {k: getattr(self, k) for k in keys}
+        out['terminal_update'] = list(self.terminal_update)
         out['target'] = np.asarray(self.target).tolist()
         out['obstacles'] = [[np.asarray(lo).tolist(), np.asarray(hi).tolist()]
                             for lo, hi in self.obstacles]
@@ -447,7 +455,8 @@ def make_task(name, **overrides):
     else:
         base = {'theta': 0.35 if name == 'bimanual_arms' else 4.0, 'alpha': 0.8,
                 'gamma': 0.99, 'beta': 20.0, 'dt': 0.05, 'episodes': 5000, 'steps': 1000,
-                'diagonals': True, 'start': 'latent_uniform', 'learners': ('gplvm', 'pca')}
+                'diagonals': True, 'start': 'latent_uniform', 'learners': ('gplvm', 'pca'),
+                'terminal_update': ()}
         tmp = Task(name=name, robot=robot, Y=Y, target=np.zeros(1), theta=1.0, info=info)
         eff = tmp.effectors(Y)
         if name == 'bimanual_arms':

@@ -23,10 +23,25 @@ Choices the thesis leaves open
   would end the episode (inside an obstacle, beyond the boundary), but TD(0) only
   updates the states an episode passes through, so those values kept their
   optimistic initial weights and the greedy policy stepped into the obstacle
-  (measured: 68 % of greedy runs on ``bimanual_hands``). With
-  ``terminal_update=True`` (default) a terminal transition also moves the value of
-  the point it ended at towards the penalty, ``w += alpha (R0 - V(z')) b(z')``, so
-  the look-ahead learns where the episode ends.
+  (measured: 68 % of greedy runs on ``bimanual_hands``). The terminal-point update
+  also moves the value of the point a terminal transition ended at towards the
+  penalty, ``w += alpha (R0 - V(z')) b(z')``, so the look-ahead learns where the
+  episode ends. It is a per-task setting (``Task.terminal_update``: the termination
+  reasons it applies to; ``terminal_update=`` overrides it): on for every reason on
+  ``bimanual_hands``, where it was measured to help (4 trials x 400 episodes, greedy
+  success 32 % without, 84 % with), and off on ``bimanual_arms`` and ``lwr_plane``,
+  where it hurts. Measured there with 4 trials x 800 episodes, seed 0, the same
+  GPLVM, greedy success from 100 held-out starts per trial: ``bimanual_arms`` 60.3 %
+  with it (per trial 68, 85, 2, 86 %) and 85.5 % without (84-87 %); ``lwr_plane``
+  59.3 % with it (77, 0, 72, 88 %) and 88.0 % without (84-93 %). The failed trials
+  time out (greedy paths stall; ``timeout`` 112 and 151 of 400 ends with the update,
+  30 and 34 without), likely because the update, with alpha 0.8 from optimistic
+  weights near ``1 / (1 - gamma) = 100``, lowers the weights of every RBF
+  overlapping an end point, including those over the free way past the wall (the
+  arms' corridor, the plane's gap above the wall: a few cells of these tasks' 20 x 20
+  grids; the hands' obstacle is a wide square with free space around it). Ten-trial
+  runs (10 x 1500 episodes) gave the same picture: 91.2 % arms and 88.1 % plane
+  before the update existed, 57.5 % and 67.5 % with it.
 - Reward curve: the mean over trials of the accumulated episode reward (penalty
   included), averaged in blocks of ``block`` episodes (default ``episodes // 50``,
   at least 1); the per-trial block means give the ``+-`` s.d. band.
@@ -40,7 +55,7 @@ Choices the thesis leaves open
 from dataclasses import dataclass, field
 import time
 
-from latent_control.rl.environment import LatentEnv
+from latent_control.rl.environment import LatentEnv, REASONS
 from latent_control.rl.features import RBFGrid
 from latent_control.rl.policy import axis_actions, sample_actions
 from latent_control.rl.td0 import td_error, ValueFunction
@@ -250,6 +265,21 @@ class _Values:
         Wf[idx] += step[:, None] * val
 
 
+def _terminal_codes(spec):
+    """Return the reason codes (int array) a ``terminal_update`` setting names."""
+    if spec is True or spec is False:
+        return np.array([c for c in REASONS if c > 0 and spec], dtype=np.int64)
+    if isinstance(spec, str):
+        spec = (spec,)
+    names = {v: k for k, v in REASONS.items() if k > 0}
+    try:
+        codes = [names[n] for n in spec]
+    except (KeyError, TypeError):
+        raise ValueError(f'terminal_update must be a bool or reason names from '
+                         f'{sorted(names)}, got {spec!r}') from None
+    return np.array(codes, dtype=np.int64)
+
+
 def train_td0(latent_model, task, *, episodes=None, steps=None, trials=1, seed=0,
               **settings):
     """
@@ -275,7 +305,9 @@ def train_td0(latent_model, task, *, episodes=None, steps=None, trials=1, seed=0
         ``eval_seed``, ``snapshots`` (number of trial-0 trajectories kept, 0),
         ``tracking``, ``tau``, ``noise_std``, ``encode_method``, ``margin``,
         ``learner`` (a name stored in the value functions' meta),
-        ``terminal_update`` (True: see the module docstring).
+        ``terminal_update`` (default ``task.terminal_update``; True for every
+        termination reason, False for none, or a sequence of reason names of
+        :data:`~latent_control.rl.environment.REASONS`: see the module docstring).
 
     Returns
     -------
@@ -299,7 +331,7 @@ def train_td0(latent_model, task, *, episodes=None, steps=None, trials=1, seed=0
     eval_steps = int(s.pop('eval_steps', steps))
     eval_seed = int(s.pop('eval_seed', seed + 1))
     n_snap = int(s.pop('snapshots', 0))
-    terminal_update = bool(s.pop('terminal_update', True))
+    update_codes = _terminal_codes(s.pop('terminal_update', task.terminal_update))
     learner = s.pop('learner', type(latent_model).__name__)
     env_kw = {k: s.pop(k) for k in ('tracking', 'tau', 'noise_std', 'encode_method', 'margin')
               if k in s}
@@ -340,8 +372,8 @@ def train_td0(latent_model, task, *, episodes=None, steps=None, trials=1, seed=0
         if n_active < trials:
             step *= active
         vals.update(Wf, state, step, rowoff, S)
-        if terminal_update and terminal.any():
-            t = np.flatnonzero(terminal & active)
+        if update_codes.size and terminal.any():
+            t = np.flatnonzero(terminal & active & np.isin(reason, update_codes))
             if t.size:
                 ti, tv = grid.active(S_cmd[t], check=False)
                 ti += rowoff[t, None]
