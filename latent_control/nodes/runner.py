@@ -130,7 +130,14 @@ def spin(executor, context, timeout=SPIN_TIMEOUT):
 
     """
     while context.ok():
-        executor.spin_once(timeout_sec=timeout)
+        try:
+            executor.spin_once(timeout_sec=timeout)
+        except Exception:  # noqa: B902 - only a shutdown race may end the loop
+            # a signal can shut the context down between ok() and the executor's wait
+            # (measured: 1 in 8 SIGTERMs gave RCLError 'context is not valid', exit 1)
+            if context.ok():
+                raise
+            break
 
 
 def run_node(node_class, args=None):
