@@ -50,8 +50,8 @@ for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
     os.environ.setdefault(_var, '1')
 
 import numpy as np  # noqa: E402
-from ros_bench import client, cpu_seconds, Graph, percentiles, save_model, \
-    start_policy  # noqa: E402
+from ros_bench import client, cpu_seconds, Graph, main_thread_share, percentiles, \
+    save_model, start_policy  # noqa: E402
 
 
 def fit_model(path, kind):
@@ -213,12 +213,19 @@ def run_loop(work, rate, seconds, kind, profile_dir=None):
             raise RuntimeError(f'probe did not start: {line!r}')
         procs = dict(graph.procs, probe=probe)
         cpu0 = {name: cpu_seconds(p.pid) for name, p in procs.items()}
+        threads0 = {name: main_thread_share(p.pid) for name, p in graph.procs.items()}
         t0 = time.monotonic()
         load0 = os.getloadavg()
         result = json.loads(probe.stdout.readline())
         elapsed = time.monotonic() - t0
         cpu = {name: round((cpu_seconds(p.pid) - cpu0[name]) / elapsed, 3)
                for name, p in procs.items() if p.poll() is None or name == 'probe'}
+        # the node's main thread (executor + Python callbacks) against the middleware's
+        threads = {}
+        for name, p in graph.procs.items():
+            main, other = main_thread_share(p.pid)
+            threads[name] = {'main': round((main - threads0[name][0]) / elapsed, 3),
+                             'middleware': round((other - threads0[name][1]) / elapsed, 3)}
         load1 = os.getloadavg()
         probe.wait(timeout=30)
         client_node.call_trigger('/policy/stop')
@@ -237,7 +244,8 @@ def run_loop(work, rate, seconds, kind, profile_dir=None):
                 'stamp_to_command_latency': percentiles(lat),
                 'fraction_latency_over_3ms': round(float(np.mean(lat_ms > 3.0)), 5),
                 'max_command_gap_ms': round(1e3 * float(result['max_gap']), 2),
-                'cpu_share': cpu, 'load_average': [round(load0[0], 2), round(load1[0], 2)]}
+                'cpu_share': cpu, 'cpu_share_threads': threads,
+                'load_average': [round(load0[0], 2), round(load1[0], 2)]}
     finally:
         if probe is not None and probe.poll() is None:
             probe.kill()
@@ -408,7 +416,8 @@ def main(argv=None):
                   f'{r["joint_command_rate_hz"]} Hz; stamp-to-command latency p50 '
                   f'{lat["p50_ms"]} ms, p99 {lat["p99_ms"]} ms, max {lat["max_ms"]} ms '
                   f'({100 * r["fraction_latency_over_3ms"]:.2f} % > 3 ms); largest command '
-                  f'gap {r["max_command_gap_ms"]} ms; CPU share {r["cpu_share"]}; load '
+                  f'gap {r["max_command_gap_ms"]} ms; CPU share {r["cpu_share"]} (main thread '
+                  f'/ middleware threads {r["cpu_share_threads"]}); load '
                   f'{r["load_average"]}', flush=True)
             if prof is not None:
                 r['profile'] = {}

@@ -31,6 +31,30 @@ def cpu_seconds(pid):
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
+def main_thread_share(pid):
+    """
+    Return (main-thread CPU s, other threads' CPU s) of a process.
+
+    The main thread runs the executor and every Python callback; the others are the
+    middleware's (Fast DDS receive, event and timer threads). Threads that ended are
+    counted in neither.
+    """
+    main = other = 0.0
+    tick = os.sysconf('SC_CLK_TCK')
+    for tid in os.listdir(f'/proc/{pid}/task'):
+        try:
+            with open(f'/proc/{pid}/task/{tid}/stat') as handle:
+                fields = handle.read().rsplit(')', 1)[1].split()
+        except OSError:
+            continue
+        seconds = (int(fields[11]) + int(fields[12])) / tick
+        if int(tid) == pid:
+            main += seconds
+        else:
+            other += seconds
+    return main, other
+
+
 def rss_kb(pid):
     """Return the resident set size of a process (kB)."""
     with open(f'/proc/{pid}/status') as handle:
