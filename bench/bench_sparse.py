@@ -274,7 +274,10 @@ def fit_model(kind, Y, seq, max_iter, seed, settings, cache_tag=None):
     """
     from latent_control.gplvm import GPLVM, load_model
     from latent_control.sparse_gplvm import SparseGPLVM
+    import inspect
     path = None
+    if kind == 'full' and max_iter is None:      # one cache entry for 500 and the default
+        max_iter = inspect.signature(GPLVM.fit).parameters['max_iter'].default
     if kind == 'full' and cache_tag is not None and not os.environ.get('LC_BENCH_NO_CACHE'):
         key = _cache_key(cache_tag, max_iter, seed, settings)
         path = os.path.join(CACHE_DIR, f'full_{key}.npz')
@@ -309,6 +312,8 @@ def model_figures(model, cpu, d):
         Zt = model.encode(d['Y_test'], method='ml')
         q, _ = model.decode(Zt)
         out['heldout_rmse_to_clean'] = rmse(q, d['clean_test'])
+        per = np.sqrt(np.mean((q - d['clean_test']) ** 2, axis=1))
+        out['heldout_median_rmse'] = float(np.median(per))
     return out
 
 
@@ -323,8 +328,9 @@ def compare(full, sparse):
     out = {}
     for key in ('loglik_per_point', 'objective_per_point'):
         out[key] = (sparse[key] - full[key]) / abs(full[key])
-    for key in ('reconstruction_rmse', 'rmse_to_clean', 'heldout_rmse_to_clean'):
-        if key in full:
+    for key in ('reconstruction_rmse', 'rmse_to_clean', 'heldout_rmse_to_clean',
+                'heldout_median_rmse'):
+        if key in full and key in sparse:
             out[key] = sparse[key] / max(full[key], 1e-300) - 1.0
     out['pass'] = {k: bool(v >= -TARGET_REL) if k.endswith('per_point') else bool(
         v <= TARGET_REL) for k, v in out.items()}
