@@ -28,7 +28,9 @@ executor (see ``latent_control.nodes.runner``).
 The model is a GPLVM (``--model full``: 120 ``lwr_alpha`` postures in 6 sequences)
 or the sparse model (``--model sparse``: 1,008 postures, 100 inducing points).
 
-``--profile`` runs the driver, model and policy processes under cProfile (main-thread
+``--compose`` runs model and policy as two nodes of one process
+(``python -m latent_control.nodes.composed``): ``latent_state`` and
+``latent_command`` then stay inside that process. ``--profile`` runs the driver, model and policy processes under cProfile (main-thread
 CPU time) and prints their top functions; ``--handlers N`` (default 3,000) first times
 every hot-path callback in-process (CPU time per call, no executor, no subscriber:
 the driver's tick and ``joint_command``, the model's ``joint_states`` and
@@ -177,8 +179,8 @@ def counter_rates(statuses, t0, t1):
     return out
 
 
-def run_loop(work, rate, seconds, kind, profile_dir=None):
-    """Run the loop once and return its figures."""
+def run_loop(work, rate, seconds, kind, profile_dir=None, compose=False):
+    """Run the loop once (model and policy in one process if ``compose``); return figures."""
     from latent_control.nodes.runner import executor_name
     model_path = work / f'loop_{kind}.npz'
     demos = fit_model(model_path, kind)
@@ -191,18 +193,27 @@ def run_loop(work, rate, seconds, kind, profile_dir=None):
                                    'initial_positions': q0.tolist(), 'time_constant': 0.02,
                                    'command_timeout': 1.0, 'end_effector_decimation': 50},
                     profile=True)
-        graph.start('model', {'model_path': str(model_path), 'encoder': 'gp',
-                              'joint_states_depth': int(os.environ.get(
-                                  'BENCH_JOINT_STATES_DEPTH', '1')),
-                              'dataset_path': str(work / 'none.npz'), 'max_variance': 10.0},
-                    profile=True)
-        graph.start('policy', {'model_path': str(model_path), 'mode': 'dmp',
-                               'trigger': os.environ.get('BENCH_POLICY_TRIGGER',
-                                                         'latent_state'),
-                               'rate': float(rate), 'duration': 4.0,
-                               'tau': 4.0 / max(seconds + 4.0, 1.0), 'goal_tolerance': 0.0,
-                               'timeout': float(seconds) + 30.0, 'max_variance': 10.0},
-                    profile=True)
+        model_params = {'model_path': str(model_path), 'encoder': 'gp',
+                        'joint_states_depth': int(os.environ.get('BENCH_JOINT_STATES_DEPTH',
+                                                                 '1')),
+                        'dataset_path': str(work / 'none.npz'), 'max_variance': 10.0}
+        policy_params = {'model_path': str(model_path), 'mode': 'dmp',
+                         'trigger': os.environ.get('BENCH_POLICY_TRIGGER', 'latent_state'),
+                         'rate': float(rate), 'duration': 4.0,
+                         'tau': 4.0 / max(seconds + 4.0, 1.0), 'goal_tolerance': 0.0,
+                         'timeout': float(seconds) + 30.0, 'max_variance': 10.0}
+        if compose:
+            import yaml
+            path = work / 'composed.yaml'
+            path.write_text(yaml.safe_dump({
+                'model': {'ros__parameters': model_params},
+                'policy': {'ros__parameters': policy_params}}))
+            graph.start_command('model+policy', [
+                sys.executable, '-m', 'latent_control.nodes.composed', '--ros-args',
+                '--params-file', str(path)])
+        else:
+            graph.start('model', model_params, profile=True)
+            graph.start('policy', policy_params, profile=True)
         client_node = client(graph.lease.domain_id, 'bench_loop_client')
         start_policy(client_node, timeout=60.0)
         probe = subprocess.Popen(
@@ -234,7 +245,7 @@ def run_loop(work, rate, seconds, kind, profile_dir=None):
         counters = counter_rates(result['statuses'], result['start'],
                                  result['start'] + result['elapsed'])
         return {'model': kind, 'target_rate_hz': rate, 'duration_s': round(result['elapsed'], 1),
-                'executor': executor_name(),
+                'executor': executor_name(), 'composed': bool(compose),
                 'joint_states_rate_hz': counters['sim_driver.ticks'],
                 'joint_states_encoded_hz': counters['model.encoded'],
                 'latent_command_rate_hz': counters['policy.commands'],
@@ -383,6 +394,9 @@ def main(argv=None):
     parser.add_argument('--handlers', type=int, default=3000,
                         help='in-process calls of each model-node callback (0: skip)')
     parser.add_argument('--no-loop', action='store_true', help='only the handler profile')
+    parser.add_argument('--compose', action='store_true',
+                        help='model and policy nodes in one process '
+                             '(latent_control.nodes.composed)')
     parser.add_argument('--json', default=None)
     args = parser.parse_args(argv)
     kinds = ('full', 'sparse') if args.model == 'both' else (args.model,)
@@ -405,9 +419,10 @@ def main(argv=None):
             if args.profile:
                 prof = work / f'prof_{kind}'
                 prof.mkdir()
-            r = run_loop(work, args.rate, args.seconds, kind, prof)
+            r = run_loop(work, args.rate, args.seconds, kind, prof, args.compose)
             lat = r['stamp_to_command_latency']
-            print(f'{kind} ({r["executor"]} executor): target {r["target_rate_hz"]:.0f} Hz '
+            where = ', model+policy in one process' if r['composed'] else ''
+            print(f'{kind} ({r["executor"]} executor{where}): target {r["target_rate_hz"]:.0f} Hz '
                   f'for {r["duration_s"]} s; joint_states {r["joint_states_rate_hz"]} Hz '
                   f'(encoded {r["joint_states_encoded_hz"]} Hz), latent_command '
                   f'{r["latent_command_rate_hz"]} Hz, joint_command sent '

@@ -123,6 +123,14 @@ class Graph:
         self.procs[exe] = proc
         return proc
 
+    def start_command(self, name, args):
+        """Start ``args`` (a full command line) as the process ``name``."""
+        log = open(self.workdir / f'{name}.log', 'wb')
+        proc = subprocess.Popen(list(args), stdout=log, stderr=subprocess.STDOUT, env=self.env,
+                                start_new_session=True)
+        self.procs[name] = proc
+        return proc
+
     def stop(self):
         """SIGINT every process (SIGKILL after 10 s) and release the domain."""
         for proc in self.procs.values():

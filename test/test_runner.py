@@ -200,3 +200,40 @@ def test_deferred_answer_comes_later_from_the_executor_thread(executor, ros_cont
         spinner.shutdown()
         node.destroy_node()
         context.try_shutdown()
+
+
+def test_composed_model_and_policy_in_one_process(ros_domain, ros_context, tmp_path):
+    import subprocess
+    import sys
+    from harness import write_params_file
+    ctx = ros_context
+    yaml_path = write_params_file(tmp_path / 'composed.yaml', {
+        'model': {'model_path': str(tmp_path / 'none.npz'), 'max_variance': 0.25},
+        'policy': {'model_path': str(tmp_path / 'none.npz'), 'max_variance': 0.75}},
+        node=None)
+    log = open(tmp_path / 'composed.log', 'wb')
+    proc = subprocess.Popen([sys.executable, '-m', 'latent_control.nodes.composed',
+                             '--ros-args', '--params-file', str(yaml_path)],
+                            stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ),
+                            start_new_session=True)
+    try:
+        # each node got its own section of the file
+        assert _status(ctx, 'model', timeout=20)['max_variance'] == 0.25
+        request = GetParameters.Request(names=['max_variance'])
+        answer = ctx.call('/policy/get_parameters', GetParameters, request)
+        assert answer.values[0].double_value == 0.75
+        ok, message = ctx.call_trigger('/model/fit')
+        assert not ok and 'no data' in message
+        ok, message = ctx.call_trigger('/policy/start')
+        assert not ok and 'no model' in message
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGINT)
+        code = proc.wait(timeout=20)
+        log.close()
+    assert code == 0, (tmp_path / 'composed.log').read_text()
+    try:
+        os.killpg(proc.pid, 0)
+        assert False, 'a process of the composed group is left'
+    except ProcessLookupError:
+        pass

@@ -158,25 +158,48 @@ def run_node(node_class, args=None):
         ``LATENT_CONTROL_EXECUTOR`` is invalid).
 
     """
-    label = getattr(node_class, '__name__', 'node')
+    return run_nodes([node_class], args)
+
+
+def run_nodes(node_classes, args=None):
+    """
+    Run several nodes in this process on one executor (see :func:`run_node`).
+
+    Parameters
+    ----------
+    node_classes : sequence of callable
+        Each called with no arguments after ``rclpy.init``; returns a node.
+    args : list of str or None
+        Command line (defaults to ``sys.argv``); ``--ros-args ...`` is honoured (a
+        parameters file keyed by node name gives each node its own values).
+
+    Returns
+    -------
+    int
+        Process exit code, as :func:`run_node`.
+
+    """
+    label = '+'.join(getattr(c, '__name__', 'node') for c in node_classes)
     try:
         name = executor_name()
     except ValueError as exc:
         print(f'[{label}] {exc}', file=sys.stderr)
         return 1
     rclpy.init(args=sys.argv if args is None else args)
-    node = None
+    nodes = []
     executor = None
     code = 0
     try:
-        node = node_class()
+        for node_class in node_classes:
+            nodes.append(node_class())
         executor = make_executor(name)
-        executor.add_node(node)
-        spin(executor, node.context)
+        for node in nodes:
+            executor.add_node(node)
+        spin(executor, nodes[0].context)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as exc:  # noqa: B902 - report any start-up failure, then exit 1
-        if node is None:
+        if executor is None:
             print(f'[{label}] failed to start: {exc}', file=sys.stderr)
             code = 1
         else:
@@ -184,7 +207,7 @@ def run_node(node_class, args=None):
     finally:
         if executor is not None:
             executor.shutdown()
-        if node is not None:
+        for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
     return code
