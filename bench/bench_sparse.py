@@ -27,19 +27,30 @@ Sections:
 3. ``scaling``: time per objective evaluation and peak RSS against N (1,000 ...
    50,000; M = 100, D = 19) for a fixed 30-evaluation fit; the log-log slope of
    time against N (1 = linear).
-4. ``accuracy``: N = 1,000, sparse (M = 100) against the full GPLVM, both from PCA
-   and 500 iterations, on synthetic GPLVM data (SE lengthscale 1.41, D = 20, noise
-   0.01) and on the ``lwr_alpha`` sequences (36 x 28 = 1,008 postures, D = 7) with
-   the thesis's 0.01 x joint-std noise (Fig. 2.6) and without noise (the worst case:
-   the exact model's noise falls to its 1e-6 floor, which the bound's trace term
-   does not allow with M < N): per-point log-likelihood (data term; the bound for
-   the sparse model), reconstruction RMSE of the training postures (decode at the
-   fitted latent points) and to the noise-free postures, the same for the sparse model
-   with three times the iterations (still several times faster than the full fit),
-   and the bound at the full model's latent points and hyperparameters.
-5. ``constraint``: Table 5.3 ``lwr_plane`` fraction of latent samples (uniform over
-   the latent box) whose decoded posture keeps the flange within 3 mm of the plane,
-   full vs sparse (M = 100 = N and M = 50), 5 demonstration samples.
+4. ``accuracy``: N ~ 1,000, sparse (M = 100) against the full GPLVM on synthetic
+   GPLVM data (SE lengthscale 1.41, D = 20, noise 0.01; 1,000 training + 200
+   held-out points of one draw), the ``lwr_alpha`` sequences (36 x 28 = 1,008
+   postures, D = 7) with the thesis's 0.01 x joint-std noise (Fig. 2.6; held out:
+   200 postures with a fresh noise draw) and without noise. Both models start from
+   the same PCA point and hyperparameters. Protocols: ``equal_iterations`` (500
+   each), ``defaults`` (each model's own ``fit(Y)``: 500 for the GPLVM,
+   ``default_max_iter(N)`` for the sparse model) and, with ``--long-iters K``, K
+   each. Per model: per-point log-likelihood (data term; the bound for the sparse
+   model) and with priors, reconstruction RMSE of the training postures, to the
+   noise-free postures and held out (``ml`` encode, decode, against the noise-free
+   held-out postures; mean and median), CPU seconds; per protocol the signed
+   differences and pass/FAIL against the issue's 2 % (sparse at most 2 % worse).
+   Also the bound at the full model's latent points and hyperparameters.
+5. ``constraint``: Table 5.3 fractions of 1,000 uniform latent samples whose decoded
+   posture keeps the constraint (``lwr_plane`` 3 mm, N = 100; ``bimanual_arms``
+   5 mm, N = 123), 5 demonstration samples, full vs sparse (M = 100 and 50) under
+   the same protocols, and the sparse predictor at the full model's latent points
+   and hyperparameters (``fixed``: the approximation alone); pass/FAIL against
+   5 points.
+
+Full-model fits of sections 4 and 5 are cached in ``out/bench/cache`` (keyed by
+data, settings and the source of the modules they depend on;
+``LC_BENCH_NO_CACHE=1`` refits).
 
 ``--json PATH`` writes every figure; ``--quick`` runs small sizes; ``--sections``
 selects sections. GPy is a benchmark-only dependency (``pip install GPy==1.15.0``);

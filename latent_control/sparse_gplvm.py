@@ -62,8 +62,8 @@ SPARSE_ABOVE = 2000
 #: keeps the default fit's cost near that of 500 iterations at N = 4,000 (~5 s at
 #: N = 1,000 on one core, a quarter of the full GPLVM's 500 iterations). Synthetic GPLVM
 #: data, N = 1,000, M = 100 (bench_sparse accuracy data): bound/N 43.5 after 500
-#: iterations, 47.2 after 2,000 (full GPLVM: 44.1 after 500, 45.1 after 4,000); the fit
-#: has not stopped on its tolerance by then either.
+#: iterations, 47.2 after 2,000, error to the noise-free postures 0.0063 -> 0.0047 (full
+#: GPLVM: 41.1 after 500, 43.2 after 4,000); neither stops on its tolerance by then.
 FIT_BUDGET = 2_000_000
 MIN_DEFAULT_ITER = 500
 MAX_DEFAULT_ITER = 2000
