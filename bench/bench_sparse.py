@@ -31,7 +31,8 @@ Sections:
    GPLVM data (SE lengthscale 1.41, D = 20, noise 0.01; 1,000 training + 200
    held-out points of one draw), the ``lwr_alpha`` sequences (36 x 28 = 1,008
    postures, D = 7) with the thesis's 0.01 x joint-std noise (Fig. 2.6; held out:
-   200 postures with a fresh noise draw) and without noise. Both models start from
+   200 postures with a fresh noise draw) and without noise, and the ``lwr_position``
+   sequences (36 start positions x 28, the same noise). Both models start from
    the same PCA point and hyperparameters. Protocols: ``equal_iterations`` (500
    each), ``defaults`` (each model's own ``fit(Y)``: 500 for the GPLVM,
    ``default_max_iter(N)`` for the sparse model) and, with ``--long-iters K``, K
@@ -46,7 +47,7 @@ Sections:
    5 mm, N = 123), 5 demonstration samples, full vs sparse (M = 100 and 50) under
    the same protocols, and the sparse predictor at the full model's latent points
    and hyperparameters (``fixed``: the approximation alone); pass/FAIL against
-   5 points.
+   5 points. Also ``lwr_plane`` with N = 1,000 postures and M = 100 (3 samples).
 
 Full-model fits of sections 4 and 5 are cached in ``out/bench/cache`` (keyed by
 data, settings and the source of the modules they depend on;
@@ -241,7 +242,8 @@ def accuracy_data(data, seed=0, n_test=200):
     of 1,000 + ``n_test`` points, split into 1,000 training and ``n_test`` held-out
     postures. ``lwr_alpha``: the 36 x 28 = 1,008 postures with 0.01 x joint-std
     noise (thesis Fig. 2.6); held out: ``n_test`` of the same postures with a fresh
-    noise draw. ``lwr_alpha_clean``: noise-free (no held-out set).
+    noise draw; ``lwr_position`` the same for the 36 start positions of the DLR
+    position set. ``lwr_alpha_clean``: noise-free (no held-out set).
 
     Returns
     -------
@@ -259,8 +261,8 @@ def accuracy_data(data, seed=0, n_test=200):
         demo = make_demonstrations('lwr_alpha', samples=28)
         return {'Y': demo.Y, 'seq': demo.sequences, 'clean': demo.Y, 'Y_test': None,
                 'clean_test': None}
-    demo = make_demonstrations('lwr_alpha', samples=28, noise=0.01, seed=seed)
-    other = make_demonstrations('lwr_alpha', samples=28, noise=0.01, seed=seed + 1)
+    demo = make_demonstrations(data, samples=28, noise=0.01, seed=seed)
+    other = make_demonstrations(data, samples=28, noise=0.01, seed=seed + 1)
     idx = np.sort(np.random.default_rng(seed).choice(len(other.Y), n_test, replace=False))
     return {'Y': demo.Y, 'seq': demo.sequences, 'clean': demo.info['Y_clean'],
             'Y_test': other.Y[idx], 'clean_test': other.info['Y_clean'][idx]}
@@ -544,7 +546,7 @@ def section_accuracy(quick, long_iters=None):
         sets = ('synthetic', 'lwr_alpha')
     else:
         protocols = {'equal_iterations': [500, 500], 'defaults': [None, None]}
-        sets = ('synthetic', 'lwr_alpha', 'lwr_alpha_clean')
+        sets = ('synthetic', 'lwr_alpha', 'lwr_position', 'lwr_alpha_clean')
     if long_iters:
         protocols['long'] = [long_iters, long_iters]
     return {'rows': [run_worker('accuracy', data=d, M=100, protocols=protocols, seed=0)
@@ -560,6 +562,9 @@ def section_constraint(quick):
     protocols = {'equal_iterations': [500, 500], 'defaults': [None, None]}
     rows = [run_worker('constraint', task=t, n=None, Ms=[100, 50], trials=5, n_samples=1000,
                        protocols=protocols) for t in ('lwr_plane', 'bimanual_arms')]
+    # the size: N = 1,000 plane postures, where M = 100 is a real approximation
+    rows.append(run_worker('constraint', task='lwr_plane', n=1000, Ms=[100], trials=3,
+                           n_samples=1000, protocols=protocols))
     return {'rows': rows}
 
 
