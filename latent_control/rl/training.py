@@ -33,15 +33,19 @@ Choices the thesis leaves open
   where it hurts. Measured there with 4 trials x 800 episodes, seed 0, the same
   GPLVM, greedy success from 100 held-out starts per trial: ``bimanual_arms`` 60.3 %
   with it (per trial 68, 85, 2, 86 %) and 85.5 % without (84-87 %); ``lwr_plane``
-  59.3 % with it (77, 0, 72, 88 %) and 88.0 % without (84-93 %). The failed trials
-  time out (greedy paths stall; ``timeout`` 112 and 151 of 400 ends with the update,
-  30 and 34 without), likely because the update, with alpha 0.8 from optimistic
-  weights near ``1 / (1 - gamma) = 100``, lowers the weights of every RBF
-  overlapping an end point, including those over the free way past the wall (the
-  arms' corridor, the plane's gap above the wall: a few cells of these tasks' 20 x 20
-  grids; the hands' obstacle is a wide square with free space around it). Ten-trial
-  runs (10 x 1500 episodes) gave the same picture: 91.2 % arms and 88.1 % plane
-  before the update existed, 57.5 % and 67.5 % with it.
+  59.3 % with it (77, 0, 72, 88 %) and 88.0 % without (84-93 %). Restricted to
+  obstacle ends (``('obstacle',)``) it hurts as much on ``bimanual_arms`` (61.0 %:
+  87, 68, 87, 2 %), so the constraint ends near the edge of the demonstrations are
+  not the cause. The failed trials' greedy paths time out short of the target
+  rather than hit the wall: with the update 80 % (arms) and 81 % (plane) of the
+  greedy runs came within twice the success radius against 60 % and 59 % within it
+  (without: 85.5 % and 88.0 % for both radii), suggesting a learnt value maximum
+  a radius or two off the target in those trials. The mechanism is not isolated;
+  the update, with alpha 0.8 from optimistic weights near ``1 / (1 - gamma) =
+  100``, makes large changes to every RBF overlapping an end point and so changes
+  where the optimistic agents explore. Ten-trial runs (10 x 1500 episodes) gave the
+  same picture: 91.2 % arms and 88.1 % plane before the update existed, 57.5 % and
+  67.5 % with it.
 - Reward curve: the mean over trials of the accumulated episode reward (penalty
   included), averaged in blocks of ``block`` episodes (default ``episodes // 50``,
   at least 1); the per-trial block means give the ``+-`` s.d. band.
