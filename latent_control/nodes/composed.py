@@ -10,6 +10,12 @@ topics and services as in their own executables) on the executor of
 ``model_path`` or ``max_variance``, on both). ``latent_state`` and ``latent_command``
 then pass between two nodes of one process (one DDS participant), without crossing
 processes: ``bench/bench_loop.py --compose`` measures what that saves in the loop.
+
+Measured (1 kHz loop, EventsExecutor, shared 2-core machine at load 5-5.6, 20 s runs
+one after the other): separate processes 865 joint_command / s at the probe, p50
+1.44 ms, p99 4.48 ms, model 52 % + policy 34 % of a core; composed 914 / s, p50
+0.73 ms, p99 2.56 ms, model+policy 51 % of a core. Over 60 s (load 3.7-4.7) composed:
+850 / s, p50 0.83 ms, p99 3.87 ms.
 """
 
 from latent_control.nodes.model import ModelNode
