@@ -30,8 +30,9 @@ or the sparse model (``--model sparse``: 1,008 postures, 100 inducing points).
 
 ``--compose`` runs model and policy as two nodes of one process
 (``python -m latent_control.nodes.composed``): ``latent_state`` and
-``latent_command`` then stay inside that process. ``--profile`` runs the driver, model and policy processes under cProfile (main-thread
-CPU time) and prints their top functions; ``--handlers N`` (default 3,000) first times
+``latent_command`` then stay inside that process. ``--profile`` runs the driver,
+model and policy processes under cProfile (main-thread CPU time) and prints their top
+functions; ``--handlers N`` (default 3,000) first times
 every hot-path callback in-process (CPU time per call, no executor, no subscriber:
 the driver's tick and ``joint_command``, the model's ``joint_states`` and
 ``latent_command``, the policy's ``latent_state`` with its DMP step) and profiles the
