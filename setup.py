@@ -67,6 +67,7 @@ setup(
             'model = latent_control.nodes.model:main',
             'policy = latent_control.nodes.policy:main',
             'demonstrator = latent_control.nodes.demonstrator:main',
+            'model_policy = latent_control.nodes.composed:main',
             'latent-control-experiment = latent_control.experiments.cli:main',
             'latent-control-demo = latent_control.demo:main',
         ],

@@ -32,7 +32,7 @@ pip_quiet 'setuptools==68.1.2' 'wheel==0.42.0'
 pip_quiet --no-build-isolation -e "$ROOT[$EXTRAS]"
 "$VENV/bin/python" -c 'import rclpy, numpy, scipy, latent_control' \
   || { echo "[setup_env] import check failed" >&2; exit 1; }
-for exe in sim_driver recorder model policy demonstrator latent-control-demo; do
+for exe in sim_driver recorder model policy model_policy demonstrator latent-control-demo; do
   [ -x "$VENV/bin/$exe" ] || { echo "[setup_env] console script $exe missing" >&2; exit 1; }
 done
 echo "$HASH" > "$STAMP"
