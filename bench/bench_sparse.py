@@ -361,8 +361,7 @@ def work_accuracy(data, M, protocols, seed):
     hyperparameters with only the M inducing inputs optimised (the approximation
     gap without optimisation luck).
     """
-    from scipy.optimize import minimize
-    from latent_control.sparse_gplvm import BoundWorkspace, kmeans_inducing, sparse_bound
+    from latent_control.sparse_gplvm import BoundWorkspace, kmeans_inducing
     d = accuracy_data(data, seed)
     N = len(d['Y'])
     out = {'data': data, 'N': int(N), 'D': int(d['Y'].shape[1]), 'M': M, 'protocols': {}}
@@ -379,15 +378,29 @@ def work_accuracy(data, M, protocols, seed):
     Z, p = fm.latent_, fm.kernel_
     ws = BoundWorkspace(fm._Yn, M, 2)
 
-    def fun(u):
-        F, _, dU, _ = sparse_bound(None, Z, u.reshape(-1, 2), p, workspace=ws)
-        return -F, -dU.ravel()
-    res = minimize(fun, kmeans_inducing(Z, M, rng=seed).ravel(), jac=True, method='L-BFGS-B',
-                   options={'maxiter': 300})
+    res = _optimise_inducing(Z, p, ws, kmeans_inducing(Z, M, rng=seed))
     exact = fm.log_likelihood(include_priors=False) / N
-    out['same_points'] = {'exact_per_point': exact, 'bound_per_point': -float(res.fun) / N,
-                          'rel_gap': (exact + float(res.fun) / N) / abs(exact)}
+    bound = None if res is None else -float(res.fun) / N
+    out['same_points'] = {'exact_per_point': exact, 'bound_per_point': bound,
+                          'rel_gap': None if res is None else (exact - bound) / abs(exact)}
     return out
+
+
+def _optimise_inducing(Z, params, ws, U0):
+    """Maximise the bound over the inducing inputs alone; None if it cannot be evaluated."""
+    from numpy.linalg import LinAlgError
+    from scipy.optimize import minimize
+    from latent_control.sparse_gplvm import sparse_bound
+
+    def fun(u):
+        try:
+            F, _, dU, _ = sparse_bound(None, Z, u.reshape(U0.shape), params, workspace=ws)
+        except LinAlgError:                  # B not PD at the full model's tiny noise
+            return 1e300, np.zeros_like(u)
+        return -F, -dU.ravel()
+    if fun(U0.ravel())[0] >= 1e300:
+        return None
+    return minimize(fun, U0.ravel(), jac=True, method='L-BFGS-B', options={'maxiter': 300})
 
 
 # ---------------------------------------------------------------------- constraint
@@ -398,32 +411,32 @@ def fixed_point_sparse(full, Y, M, seed):
     Only the M inducing inputs are optimised (the bound, 300 L-BFGS-B iterations from
     k-means): what the approximation alone changes, without a different optimum.
     """
-    from scipy.optimize import minimize
-    from latent_control.sparse_gplvm import (
-        BoundWorkspace, kmeans_inducing, sparse_bound, SparseGPLVM)
+    from latent_control.sparse_gplvm import BoundWorkspace, kmeans_inducing, SparseGPLVM
     Z, p = full.latent_, full.kernel_
     M = min(M, len(Z))
     ws = BoundWorkspace(full._Yn, M, Z.shape[1])
 
-    def fun(u):
-        F, _, dU, _ = sparse_bound(None, Z, u.reshape(M, -1), p, workspace=ws)
-        return -F, -dU.ravel()
-    res = minimize(fun, kmeans_inducing(Z, M, rng=seed).ravel(), jac=True, method='L-BFGS-B',
-                   options={'maxiter': 300})
-    model = SparseGPLVM(Z.shape[1], init=Z, inducing=res.x.reshape(M, -1), kernel=p,
-                        n_inducing=M, optimise_inducing=False)
-    return model.fit(Y, max_iter=0)
+    U0 = kmeans_inducing(Z, M, rng=seed)
+    res = _optimise_inducing(Z, p, ws, U0)
+    U = U0 if res is None else res.x.reshape(U0.shape)
+    model = SparseGPLVM(Z.shape[1], init=Z, inducing=U, kernel=p, n_inducing=M,
+                        optimise_inducing=False)
+    try:
+        return model.fit(Y, max_iter=0)
+    except np.linalg.LinAlgError:            # not evaluable at the full model's noise
+        return None
 
 
 def _fraction_stats(values, full=None):
-    v = 100.0 * np.asarray(values)
-    out = {'mean_pct': float(v.mean()), 'std_pct': float(v.std()), 'per_trial': v.tolist()}
+    v = 100.0 * np.asarray(values)            # NaN: a fixed-point predictor not evaluable
+    out = {'mean_pct': float(np.nanmean(v)), 'std_pct': float(np.nanstd(v)),
+           'per_trial': v.tolist(), 'n_failed': int(np.isnan(v).sum())}
     if full is not None:
         diff = v - 100.0 * np.asarray(full)
-        out['diff_points'] = float(diff.mean())
-        out['diff_std_points'] = float(diff.std())
-        out['within'] = bool(abs(diff.mean()) <= TARGET_POINTS)
-        out['no_worse'] = bool(diff.mean() >= -TARGET_POINTS)
+        out['diff_points'] = float(np.nanmean(diff))
+        out['diff_std_points'] = float(np.nanstd(diff))
+        out['within'] = bool(abs(out['diff_points']) <= TARGET_POINTS)
+        out['no_worse'] = bool(out['diff_points'] >= -TARGET_POINTS)
     return out
 
 
@@ -456,9 +469,13 @@ def work_constraint(task, n, Ms, trials, n_samples, protocols):
                 if pname == first:
                     runs.append((f'fixed_M{M}', fixed_point_sparse(full, demo.Y, M, trial)))
             for name, model in runs:
+                row = rows.setdefault(name, {'fraction': [], 'loglik': []})
+                if model is None:
+                    row['fraction'].append(np.nan)
+                    row['loglik'].append(np.nan)
+                    continue
                 frac, _, _ = constraint_fraction(model, task, np.random.default_rng(100 + trial),
                                                  n_samples=n_samples)
-                row = rows.setdefault(name, {'fraction': [], 'loglik': []})
                 row['fraction'].append(frac)
                 row['loglik'].append(model.log_likelihood(include_priors=False))
     out = {'task': task, 'N': int(len(demo.Y)), 'Ms': list(Ms), 'trials': trials,
@@ -468,7 +485,7 @@ def work_constraint(task, n, Ms, trials, n_samples, protocols):
         out['protocols'][pname] = {
             'max_iter': list(protocols[pname]),
             **{name: {**_fraction_stats(r['fraction'], None if name == 'full' else full),
-                      'loglik_mean': float(np.mean(r['loglik']))}
+                      'loglik_mean': float(np.nanmean(r['loglik']))}
                for name, r in rows.items()}}
     return out
 
@@ -633,6 +650,10 @@ def print_accuracy(acc):
                   f'{100 * d["reconstruction_rmse"]:+6.1f}% {100 * d["rmse_to_clean"]:+7.1f}% '
                   f'{held_s}  ' + ' '.join(_flag(d['pass'][k]) for k in keys))
         sp = r['same_points']
+        if sp['bound_per_point'] is None:
+            print(f'{"":>15} {"same points":>16} bound at the full fit\'s Z and '
+                  'hyperparameters: not evaluable (B not positive definite)')
+            continue
         print(f'{"":>15} {"same points":>16} bound at the full fit\'s Z and hyperparameters: '
               f'{sp["bound_per_point"]:.3f} vs exact {sp["exact_per_point"]:.3f} '
               f'({-100 * sp["rel_gap"]:+.2f} %)')
