@@ -152,7 +152,9 @@ def test_tasks_settings(name):
             (0.9, 0.95, 10.0, 0.1, 0.75)
         assert (task.episodes, task.steps, task.diagonals) == (5000, 500, False)
     else:
-        assert (task.alpha, task.gamma, task.beta, task.dt) == (0.8, 0.99, 20.0, 0.05)
+        # alpha 0.4 on the arms task: measured (see latent_control.rl.tasks)
+        assert (task.alpha, task.gamma, task.beta, task.dt) == \
+            (0.4 if name == 'bimanual_arms' else 0.8, 0.99, 20.0, 0.05)
         assert task.theta == (0.35 if name == 'bimanual_arms' else 4.0)
         assert (task.episodes, task.steps, task.diagonals) == (5000, 1000, True)
     # the terminal-point update: measured to help on the hands task, to hurt on the others

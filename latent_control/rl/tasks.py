@@ -12,9 +12,9 @@ Settings from the thesis
 between the mean start and the target; alpha 0.9, gamma 0.95, beta 10, dt 0.1;
 5000 episodes x 500 steps; starts N((1, 1, 1.1, 1), 0.1); 20 x 20 latent grid,
 20^4 grid and 8 actions for the full learner; 200 demonstrations.
-``bimanual_arms`` (5.5.2): joint space of two 2-link arms; theta 0.35, alpha 0.8,
-gamma 0.99, dt 0.05, beta 20, diagonal actions, 5000 x 1000, a corridor obstacle,
-starts uniform over the latent space; 123 demonstrations.
+``bimanual_arms`` (5.5.2): joint space of two 2-link arms; theta 0.35, alpha 0.8
+(0.4 here, see below), gamma 0.99, dt 0.05, beta 20, diagonal actions, 5000 x 1000,
+a corridor obstacle, starts uniform over the latent space; 123 demonstrations.
 ``lwr_plane`` (5.5.3): as 5.5.2 with theta 4; 100 demonstrations on a plane.
 
 Choices where the thesis is silent (and why)
@@ -48,6 +48,13 @@ Choices where the thesis is silent (and why)
   middle; ``lwr_plane``: the wall covers ``t`` from below up to 20 % of the range
   above the median, so the arm reaches *around* it. Constraint tolerances 0.005 m
   (hands 0.1 +- 0.005 m apart, Table 5.3) and 0.003 m (3 mm from the plane).
+- ``bimanual_arms`` learning rate alpha 0.4, not the thesis's 0.8 (the thesis's
+  features are not given; ours are normalised RBFs). With 0.8 some trials' greedy
+  policies got worse with more training: 10 trials, seed 0, greedy success from 100
+  held-out starts 78.3 % after 800 episodes (per trial 23-90 %) and 63.5 % after
+  1500 (3-88 %; 53.8 % after 3000 in an earlier run); with 0.4 after 1500 episodes
+  82.2 % (64-90 %, no failed trial). ``lwr_plane`` keeps 0.8 (87.6 % after 10 x
+  1500, per trial 75-94 %).
 - ``terminal_update``: every termination reason on ``bimanual_hands``, none on
   ``bimanual_arms`` and ``lwr_plane`` (measurements in
   :mod:`latent_control.rl.training`).
@@ -453,7 +460,8 @@ def make_task(name, **overrides):
             'learners': ('gplvm', 'full')}
         info.setdefault('hand_offset', [0.1, 0.0])
     else:
-        base = {'theta': 0.35 if name == 'bimanual_arms' else 4.0, 'alpha': 0.8,
+        base = {'theta': 0.35 if name == 'bimanual_arms' else 4.0,
+                'alpha': 0.4 if name == 'bimanual_arms' else 0.8,
                 'gamma': 0.99, 'beta': 20.0, 'dt': 0.05, 'episodes': 5000, 'steps': 1000,
                 'diagonals': True, 'start': 'latent_uniform', 'learners': ('gplvm', 'pca'),
                 'terminal_update': ()}

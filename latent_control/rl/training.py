@@ -30,10 +30,11 @@ Choices the thesis leaves open
   reasons it applies to; ``terminal_update=`` overrides it): on for every reason on
   ``bimanual_hands``, where it was measured to help (4 trials x 400 episodes, greedy
   success 32 % without, 84 % with), and off on ``bimanual_arms`` and ``lwr_plane``,
-  where it hurts. Measured there with 4 trials x 800 episodes, seed 0, the same
-  GPLVM, greedy success from 100 held-out starts per trial: ``bimanual_arms`` 60.3 %
-  with it (per trial 68, 85, 2, 86 %) and 85.5 % without (84-87 %); ``lwr_plane``
-  59.3 % with it (77, 0, 72, 88 %) and 88.0 % without (84-93 %). Restricted to
+  where it hurts. Measured there with 4 trials x 800 episodes, seed 0, alpha 0.8,
+  the same GPLVM, greedy success from 100 held-out starts per trial:
+  ``bimanual_arms`` 60.3 % with it (per trial 68, 85, 2, 86 %) and 85.5 % without
+  (84-87 %); ``lwr_plane`` 59.3 % with it (77, 0, 72, 88 %) and 88.0 % without
+  (84-93 %). Restricted to
   obstacle ends (``('obstacle',)``) it hurts as much on ``bimanual_arms`` (61.0 %:
   87, 68, 87, 2 %), so the constraint ends near the edge of the demonstrations are
   not the cause. The failed trials' greedy paths time out short of the target
@@ -43,9 +44,11 @@ Choices the thesis leaves open
   a radius or two off the target in those trials. The mechanism is not isolated;
   the update, with alpha 0.8 from optimistic weights near ``1 / (1 - gamma) =
   100``, makes large changes to every RBF overlapping an end point and so changes
-  where the optimistic agents explore. Ten-trial runs (10 x 1500 episodes) gave the
-  same picture: 91.2 % arms and 88.1 % plane before the update existed, 57.5 % and
-  67.5 % with it.
+  where the optimistic agents explore. Ten-trial runs (10 x 1500 episodes): 57.5 %
+  arms and 67.5 % plane with the update; without it 87.6 % plane, and 63.5 % arms
+  at alpha 0.8, which also needed a smaller learning rate (see
+  :mod:`latent_control.rl.tasks`; runs before the update existed, with an earlier
+  GPLVM fit, had given 91.2 % and 88.1 %).
 - Reward curve: the mean over trials of the accumulated episode reward (penalty
   included), averaged in blocks of ``block`` episodes (default ``episodes // 50``,
   at least 1); the per-trial block means give the ``+-`` s.d. band.
