@@ -12,6 +12,10 @@ Subcommands of ``latent-control-experiment``:
 ``rl-lwr-plane`` (Fig. 5.12)
     learners ``gplvm`` and ``pca`` on the LWR plane task; 25 x 5000 x 1000.
 
+Settings are the thesis's except where :mod:`latent_control.rl.tasks` documents a
+measured deviation (``bimanual_arms`` alpha 0.4, the hands' latent action size, the
+per-task terminal-point update of :mod:`latent_control.rl.training`).
+
 Options: ``--trials --episodes --steps --seed --json --quick --figures DIR --jobs N
 --eval-starts N --tracking {perfect,first_order} --gplvm-iters N``. ``--quick`` runs
 a small version (4 trials, 300 episodes, 30 held-out starts, 100 GPLVM iterations)
