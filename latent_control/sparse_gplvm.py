@@ -61,16 +61,25 @@ SPARSE_ABOVE = 2000
 #: and the GPLVM's 500 from N = 4,000 on. An iteration costs O(N M^2), so the budget
 #: keeps the default fit's cost near that of 500 iterations at N = 4,000 (~5 s at
 #: N = 1,000 on one core, a quarter of the full GPLVM's 500 iterations). Synthetic GPLVM
-#: data, N = 1,000, M = 100 (bench_sparse accuracy data): bound/N 43.5 after 500
-#: iterations, 47.2 after 2,000, error to the noise-free postures 0.0063 -> 0.0047 (full
+#: data, N = 1,000, M = 100 (bench_sparse accuracy data): bound/N 43.6 after 500
+#: iterations, 47.0 after 2,000, error to the noise-free postures 0.0061 -> 0.0047 (full
 #: GPLVM: 41.1 after 500, 43.2 after 4,000); neither stops on its tolerance by then.
 FIT_BUDGET = 2_000_000
 MIN_DEFAULT_ITER = 500
 MAX_DEFAULT_ITER = 2000
 
-#: Relative jitter (times ``variance + bias``) added to the diagonal of K_uu; 1e-6
-#: absolute at the default variance, the value GPy's VarDTC uses.
-DEFAULT_JITTER = 1e-6
+#: Jitter added to the diagonal of K_uu (absolute; normalised data units). The fits
+#: pull inducing inputs close together (0.1 lengthscales apart on lwr_position), and
+#: the bound's trace term ``D / (2 s2) tr(K_uu^-1 Psi2)`` then loses about
+#: ``D N M phi^2 eps / (2 s2 jitter)`` nats to round-off: with 1e-6 the bound jumped by
+#: nats for latent steps of 1e-7 and L-BFGS-B stopped (line search) after 310
+#: iterations on lwr_position (N = 1,008). 1e-5 (bench_sparse accuracy, M = 100,
+#: 2,000 iterations): lwr_position runs 870 iterations, bound/N 22.506 -> 22.687,
+#: held-out error 0.00179 -> 0.00175; lwr_alpha 22.684 -> 22.601 (errors equal to 3
+#: digits); synthetic 47.19 -> 47.01 (equal errors). 1e-4 costs more bound
+#: (22.36, 22.08, 44.66). The bound stays a lower bound with any jitter (inducing
+#: variables observed with noise of that variance). GPy's VarDTC uses 1e-8.
+DEFAULT_JITTER = 1e-5
 
 ENCODERS = ('gp', 'ml', 'll', 'gp+ml', 'bc')
 #: :mod:`latent_control.model_file` kind of saved models.
@@ -636,7 +645,8 @@ class SparseGPLVM(GPLVM):
     optimise_inducing : bool
         Optimise the inducing inputs with Z and the hyperparameters (default True).
     jitter : float
-        Diagonal added to K_uu (default 1e-6; GPy's VarDTC uses 1e-8).
+        Diagonal added to K_uu (default ``DEFAULT_JITTER`` = 1e-5, see there; GPy's
+        VarDTC uses 1e-8).
     encoder_points : int
         The ``gp`` and ``gp+ml`` encoders are GP regressions with an N x N kernel; on
         more than ``encoder_points`` postures (default 1000) they are trained on a
