@@ -42,6 +42,7 @@ Sections:
    held-out postures; mean and median), CPU seconds; per protocol the signed
    differences and pass/FAIL against the issue's 2 % (sparse at most 2 % worse).
    Also the bound at the full model's latent points and hyperparameters.
+   ``--seeds 0,1`` repeats the noisy sets with other data draws / initialisations.
 5. ``constraint``: Table 5.3 fractions of 1,000 uniform latent samples whose decoded
    posture keeps the constraint (``lwr_plane`` 3 mm, N = 100; ``bimanual_arms``
    5 mm, N = 123), 5 demonstration samples, full vs sparse (M = 100 and 50) under
@@ -364,7 +365,8 @@ def work_accuracy(data, M, protocols, seed):
     from latent_control.sparse_gplvm import BoundWorkspace, kmeans_inducing
     d = accuracy_data(data, seed)
     N = len(d['Y'])
-    out = {'data': data, 'N': int(N), 'D': int(d['Y'].shape[1]), 'M': M, 'protocols': {}}
+    out = {'data': data, 'seed': seed, 'N': int(N), 'D': int(d['Y'].shape[1]), 'M': M,
+           'protocols': {}}
     full_models = {}
     for name, (it_full, it_sparse) in protocols.items():
         if it_full not in full_models:
@@ -556,7 +558,7 @@ def section_scaling(quick):
             'rss_mb_per_1000_points': mem_slope}
 
 
-def section_accuracy(quick, long_iters=None):
+def section_accuracy(quick, long_iters=None, seeds=(0,)):
     """Sparse (M = 100) vs full at N ~ 1,000: equal iterations and each model's defaults."""
     if quick:
         protocols = {'equal_iterations': [60, 60], 'sparse_3x': [60, 180]}
@@ -566,8 +568,8 @@ def section_accuracy(quick, long_iters=None):
         sets = ('synthetic', 'lwr_alpha', 'lwr_position', 'lwr_alpha_clean')
     if long_iters:
         protocols['long'] = [long_iters, long_iters]
-    return {'rows': [run_worker('accuracy', data=d, M=100, protocols=protocols, seed=0)
-                     for d in sets]}
+    return {'rows': [run_worker('accuracy', data=d, M=100, protocols=protocols, seed=s)
+                     for s in seeds for d in sets if s == seeds[0] or d != 'lwr_alpha_clean']}
 
 
 def section_constraint(quick):
@@ -633,7 +635,7 @@ def print_accuracy(acc):
     print(f'\n4. sparse (M = 100) vs full GPLVM, N ~ 1,000, both from PCA; target: sparse at '
           f'most {100 * TARGET_REL:.0f} % worse (ll/N: data term; obj/N: with priors; rmse: '
           'training postures, to the noise-free ones, held-out encode-decode to noise-free)')
-    print(f'{"data":>15} {"protocol":>16} {"iters f/s":>10} {"cpu f/s":>12} '
+    print(f'{"data/seed":>17} {"protocol":>16} {"iters f/s":>10} {"cpu f/s":>12} '
           f'{"ll/N f":>8} {"ll/N s":>8} {"d ll":>7} {"d obj":>7} {"d rmse":>7} '
           f'{"d clean":>8} {"d held":>7}  verdict (ll, clean, held)')
     for r in acc['rows']:
@@ -643,7 +645,8 @@ def print_accuracy(acc):
                     if k in d]
             held = d.get('heldout_rmse_to_clean')
             held_s = f'{100 * held:+6.1f}%' if held is not None else f'{"-":>7}'
-            print(f'{r["data"]:>15} {pname:>16} {f["n_iter"]:4d}/{s["n_iter"]:<5d} '
+            label = f'{r["data"]}/{r.get("seed", 0)}'
+            print(f'{label:>17} {pname:>16} {f["n_iter"]:4d}/{s["n_iter"]:<5d} '
                   f'{f["cpu_seconds"]:5.1f}/{s["cpu_seconds"]:<6.1f} '
                   f'{f["loglik_per_point"]:8.3f} {s["loglik_per_point"]:8.3f} '
                   f'{100 * d["loglik_per_point"]:+6.2f}% {100 * d["objective_per_point"]:+6.2f}% '
@@ -651,10 +654,10 @@ def print_accuracy(acc):
                   f'{held_s}  ' + ' '.join(_flag(d['pass'][k]) for k in keys))
         sp = r['same_points']
         if sp['bound_per_point'] is None:
-            print(f'{"":>15} {"same points":>16} bound at the full fit\'s Z and '
+            print(f'{"":>17} {"same points":>16} bound at the full fit\'s Z and '
                   'hyperparameters: not evaluable (B not positive definite)')
             continue
-        print(f'{"":>15} {"same points":>16} bound at the full fit\'s Z and hyperparameters: '
+        print(f'{"":>17} {"same points":>16} bound at the full fit\'s Z and hyperparameters: '
               f'{sp["bound_per_point"]:.3f} vs exact {sp["exact_per_point"]:.3f} '
               f'({-100 * sp["rel_gap"]:+.2f} %)')
 
@@ -694,7 +697,10 @@ def main(argv=None):
                         help='interleaved repeats of each GPy comparison (best kept)')
     parser.add_argument('--long-iters', type=int, default=None,
                         help='accuracy: also compare both models at this many iterations')
+    parser.add_argument('--seeds', default='0',
+                        help='accuracy: comma-separated data/initialisation seeds (e.g. 0,1)')
     args = parser.parse_args(argv)
+    seeds = tuple(int(s) for s in args.seeds.split(',') if s)
     wanted = [s for s in args.sections.split(',') if s]
     for s in wanted:
         if s not in SECTIONS:
@@ -702,7 +708,7 @@ def main(argv=None):
     funcs = {'gpy': lambda: section_gpy(args.quick, args.repeats),
              'large': lambda: section_large(args.quick),
              'scaling': lambda: section_scaling(args.quick),
-             'accuracy': lambda: section_accuracy(args.quick, args.long_iters),
+             'accuracy': lambda: section_accuracy(args.quick, args.long_iters, seeds),
              'constraint': lambda: section_constraint(args.quick)}
     res = {'quick': args.quick, 'load_average_start': os.getloadavg()[0]}
     for s in wanted:
