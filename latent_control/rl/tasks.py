@@ -53,8 +53,10 @@ Choices where the thesis is silent (and why)
   policies got worse with more training: 10 trials, seed 0, greedy success from 100
   held-out starts 78.3 % after 800 episodes (per trial 23-90 %) and 63.5 % after
   1500 (3-88 %; 53.8 % after 3000 in an earlier run); with 0.4 after 1500 episodes
-  82.2 % (64-90 %, no failed trial). ``lwr_plane`` keeps 0.8 (87.6 % after 10 x
-  1500, per trial 75-94 %).
+  82.2 % (64-90 %, no failed trial) but after 3000 again 52.8 % (3-89 %; 77.8 %
+  within twice the success radius, 141 of 1000 greedy runs into the wall): the
+  smaller rate delays the decline, it does not stop it. ``lwr_plane`` keeps 0.8
+  (87.6 % after 10 x 1500, per trial 75-94 %).
 - ``terminal_update``: every termination reason on ``bimanual_hands``, none on
   ``bimanual_arms`` and ``lwr_plane`` (measurements in
   :mod:`latent_control.rl.training`).
