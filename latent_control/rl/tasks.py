@@ -55,7 +55,11 @@ Choices where the thesis is silent (and why)
   1500 (3-88 %; 53.8 % after 3000 in an earlier run); with 0.4 after 1500 episodes
   82.2 % (64-90 %, no failed trial) but after 3000 again 52.8 % (3-89 %; 77.8 %
   within twice the success radius, 141 of 1000 greedy runs into the wall): the
-  smaller rate delays the decline, it does not stop it. ``lwr_plane`` keeps 0.8
+  smaller rate delays the decline, it does not stop it. The default run (25 x 5000,
+  alpha 0.4, no terminal-point update) gave 70.6 % (9 trials 83-92 %, 15 trials
+  61-66 %, one 21 %); its failed greedy runs mostly hit the wall (492 of 2500 runs,
+  187 timeouts), the failure the terminal-point update was meant to prevent, which
+  in turn makes paths stall short of the target. ``lwr_plane`` keeps 0.8
   (87.6 % after 10 x 1500, per trial 75-94 %).
 - ``terminal_update``: every termination reason on ``bimanual_hands``, none on
   ``bimanual_arms`` and ``lwr_plane`` (measurements in
