@@ -60,7 +60,8 @@ Choices where the thesis is silent (and why)
   61-66 %, one 21 %); its failed greedy runs mostly hit the wall (492 of 2500 runs,
   187 timeouts), the failure the terminal-point update was meant to prevent, which
   in turn makes paths stall short of the target. ``lwr_plane`` keeps 0.8
-  (87.6 % after 10 x 1500, per trial 75-94 %).
+  (87.6 % after 10 x 1500, per trial 75-94 %; the default 25 x 5000 run 87.6 %,
+  every trial 82-93 %).
 - ``terminal_update``: every termination reason on ``bimanual_hands``, none on
   ``bimanual_arms`` and ``lwr_plane`` (measurements in
   :mod:`latent_control.rl.training`).
