@@ -157,9 +157,11 @@ def test_tasks_settings(name):
             (0.4 if name == 'bimanual_arms' else 0.8, 0.99, 20.0, 0.05)
         assert task.theta == (0.35 if name == 'bimanual_arms' else 4.0)
         assert (task.episodes, task.steps, task.diagonals) == (5000, 1000, True)
-    # the terminal-point update: measured to help on the hands task, to hurt on the others
-    assert task.terminal_update == (('obstacle', 'boundary', 'constraint', 'variance')
-                                    if name == 'bimanual_hands' else ())
+    # the terminal-point update (measured, latent_control.rl.tasks): every reason on the
+    # hands task, the boundary alone on the arms task, none on the plane
+    expected = {'bimanual_hands': ('obstacle', 'boundary', 'constraint', 'variance'),
+                'bimanual_arms': ('boundary',)}.get(name, ())
+    assert task.terminal_update == expected
     assert task.settings()['terminal_update'] == list(task.terminal_update)
     # the demonstrations keep the constraint and the target is one of them
     assert task.constraint_error(task.Y).max() < 1e-9

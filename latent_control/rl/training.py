@@ -29,9 +29,10 @@ Choices the thesis leaves open
   episode ends. It is a per-task setting (``Task.terminal_update``: the termination
   reasons it applies to; ``terminal_update=`` overrides it): on for every reason on
   ``bimanual_hands``, where it was measured to help (4 trials x 400 episodes, greedy
-  success 32 % without, 84 % with), and off on ``bimanual_arms`` and ``lwr_plane``,
-  where it hurts. Measured there with 4 trials x 800 episodes, seed 0, alpha 0.8,
-  the same GPLVM, greedy success from 100 held-out starts per trial:
+  success 32 % without, 84 % with), off on ``lwr_plane``, where it hurts, and on
+  ``bimanual_arms`` for boundary ends only (below). Measured on both with 4 trials x
+  800 episodes, seed 0, alpha 0.8, the same GPLVM, greedy success from 100 held-out
+  starts per trial, every reason on or none:
   ``bimanual_arms`` 60.3 % with it (per trial 68, 85, 2, 86 %) and 85.5 % without
   (84-87 %); ``lwr_plane`` 59.3 % with it (77, 0, 72, 88 %) and 88.0 % without
   (84-93 %). Restricted to
@@ -48,7 +49,11 @@ Choices the thesis leaves open
   arms and 67.5 % plane with the update; without it 87.6 % plane, and 63.5 % arms
   at alpha 0.8, which also needed a smaller learning rate (see
   :mod:`latent_control.rl.tasks`; runs before the update existed, with an earlier
-  GPLVM fit, had given 91.2 % and 88.1 %).
+  GPLVM fit, had given 91.2 % and 88.1 %). Without any update the arms task
+  declines with longer training (52.8 % after 10 x 3000 at alpha 0.4) because its
+  greedy runs walk into the state-space boundary, whose values nothing teaches; the
+  update on boundary ends alone, ``('boundary',)``, gave 75.3 % there (no run into
+  the wall) and is the arms default.
 - Reward curve: the mean over trials of the accumulated episode reward (penalty
   included), averaged in blocks of ``block`` episodes (default ``episodes // 50``,
   at least 1); the per-trial block means give the ``+-`` s.d. band.
