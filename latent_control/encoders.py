@@ -131,7 +131,8 @@ class GPEncoder:
                 nll, _, dlog, _ = gp_neg_log_likelihood(Xf, KernelParams.from_log(theta), Zf)
             except np.linalg.LinAlgError:
                 return 1e300, np.zeros(4)
-            if not np.isfinite(nll):
+            # a nearly singular kernel far out in a line search: reject the point
+            if not (np.isfinite(nll) and np.all(np.isfinite(dlog))):
                 return 1e300, np.zeros(4)
             return nll, dlog
 

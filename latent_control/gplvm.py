@@ -365,7 +365,10 @@ def _nll_core(Z, variance, lengthscale, bias, noise, Yaug, D, profile, jitter=0.
     trace_g = 0.5 * D * float(c.diagonal().sum()) + coef * float(
         np.dot(alpha.ravel('F'), alpha.ravel('F')))
     G = blas.dsyrk(coef, alpha, beta=0.5 * D, c=c, trans=0, lower=1, overwrite_c=1)
-    np.multiply(G, KseF, out=G)                    # W = G o K_se (lower triangle used)
+    # a nearly singular K (line-search trial points far out) can overflow here; the
+    # caller sees a non-finite gradient and rejects the point (GPLVM._fun)
+    with np.errstate(over='ignore', invalid='ignore'):
+        np.multiply(G, KseF, out=G)                # W = G o K_se (lower triangle used)
     WZ = blas.dsymm(1.0, G, _augmented(Z), side=0, lower=1)
     w = WZ[:, -1]
     WZ = WZ[:, :-1]
@@ -1156,7 +1159,7 @@ class GPLVM(metaclass=_ModelType):
             if min(hyper) <= 0.0:
                 raise np.linalg.LinAlgError('hyperparameter underflow')
             # a nearly singular K (line-search trial points far out) can overflow K^-1
-            # o K_se; such points are rejected below, so the warnings carry no news
+            # o K_se and what follows; such points are rejected below
             with np.errstate(over='ignore', invalid='ignore'):
                 nll, prior, dZ, dlog, info = self._objective_terms(Z, None, hyper=hyper)
         except np.linalg.LinAlgError:
