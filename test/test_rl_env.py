@@ -158,9 +158,9 @@ def test_tasks_settings(name):
         assert task.theta == (0.35 if name == 'bimanual_arms' else 4.0)
         assert (task.episodes, task.steps, task.diagonals) == (5000, 1000, True)
     # the terminal-point update (measured, latent_control.rl.tasks): every reason on the
-    # hands task, the boundary alone on the arms task, none on the plane
-    expected = {'bimanual_hands': ('obstacle', 'boundary', 'constraint', 'variance'),
-                'bimanual_arms': ('boundary',)}.get(name, ())
+    # hands task, none on the others
+    expected = {'bimanual_hands': ('obstacle', 'boundary', 'constraint', 'variance')}.get(
+        name, ())
     assert task.terminal_update == expected
     assert task.settings()['terminal_update'] == list(task.terminal_update)
     # the demonstrations keep the constraint and the target is one of them

@@ -63,13 +63,14 @@ Choices where the thesis is silent (and why)
   (87.6 % after 10 x 1500, per trial 75-94 %; the default 25 x 5000 run 87.6 %,
   every trial 82-93 %).
 - ``terminal_update``: every termination reason on ``bimanual_hands``, none on
-  ``lwr_plane`` and only the state-space boundary on ``bimanual_arms``
-  (measurements in :mod:`latent_control.rl.training`). On the arms task the greedy
-  runs of the no-update default mostly ended in the wall; updating the values at
-  boundary ends alone (10 trials x 3000 episodes, alpha 0.4, seed 0) gave 75.3 %
-  (44-91 % per trial; 0 of 1000 greedy runs into the wall, 117 into the obstacle,
-  103 timeouts) against 52.8 % without any update and about 60 % with the update on
-  every reason; with alpha 0.8 and the boundary update 63.4 %.
+  ``bimanual_arms`` and ``lwr_plane`` (measurements in
+  :mod:`latent_control.rl.training`). On the arms task the greedy runs of the
+  no-update default mostly end in the wall; updating the values at boundary ends
+  alone gave 75.3 % after 10 trials x 3000 episodes (alpha 0.4, seed 0; 44-91 % per
+  trial, no greedy run into the wall but 117 of 1000 into the obstacle) against
+  52.8 % without, yet the default 25 x 5000 run with it gave 65.1 % (15 of 25 trials
+  at 61-68 %, the failed starts walking into the obstacle: 541 of 2500 runs) against
+  70.6 % without, so the default stays without.
 - Success (greedy evaluation): the task-space distance to the target falls below
   ``success_radius`` (0.1 m for the hands tasks' 4-vector; 5 % of the larger demo
   extent for ``lwr_plane``) before the episode is terminated or runs out of steps.
@@ -476,7 +477,7 @@ def make_task(name, **overrides):
                 'alpha': 0.4 if name == 'bimanual_arms' else 0.8,
                 'gamma': 0.99, 'beta': 20.0, 'dt': 0.05, 'episodes': 5000, 'steps': 1000,
                 'diagonals': True, 'start': 'latent_uniform', 'learners': ('gplvm', 'pca'),
-                'terminal_update': ('boundary',) if name == 'bimanual_arms' else ()}
+                'terminal_update': ()}
         tmp = Task(name=name, robot=robot, Y=Y, target=np.zeros(1), theta=1.0, info=info)
         eff = tmp.effectors(Y)
         if name == 'bimanual_arms':

@@ -29,8 +29,8 @@ Choices the thesis leaves open
   episode ends. It is a per-task setting (``Task.terminal_update``: the termination
   reasons it applies to; ``terminal_update=`` overrides it): on for every reason on
   ``bimanual_hands``, where it was measured to help (4 trials x 400 episodes, greedy
-  success 32 % without, 84 % with), off on ``lwr_plane``, where it hurts, and on
-  ``bimanual_arms`` for boundary ends only (below). Measured on both with 4 trials x
+  success 32 % without, 84 % with), and off on ``bimanual_arms`` and ``lwr_plane``,
+  where it hurts. Measured on both with 4 trials x
   800 episodes, seed 0, alpha 0.8, the same GPLVM, greedy success from 100 held-out
   starts per trial, every reason on or none:
   ``bimanual_arms`` 60.3 % with it (per trial 68, 85, 2, 86 %) and 85.5 % without
@@ -53,7 +53,8 @@ Choices the thesis leaves open
   declines with longer training (52.8 % after 10 x 3000 at alpha 0.4) because its
   greedy runs walk into the state-space boundary, whose values nothing teaches; the
   update on boundary ends alone, ``('boundary',)``, gave 75.3 % there (no run into
-  the wall) and is the arms default.
+  the wall) but 65.1 % in the default 25 x 5000 run (against 70.6 % without; the
+  failed runs then walk into the obstacle), so it is not the default.
 - Reward curve: the mean over trials of the accumulated episode reward (penalty
   included), averaged in blocks of ``block`` episodes (default ``episodes // 50``,
   at least 1); the per-trial block means give the ``+-`` s.d. band.
