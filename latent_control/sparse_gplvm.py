@@ -1018,15 +1018,19 @@ def default_max_iter(n_points):
     """
     Return the default L-BFGS-B iteration limit of a sparse fit to ``n_points`` postures.
 
+    A sparse iteration costs O(N M^2), so a fixed budget of ``FIT_BUDGET`` point
+    iterations keeps the default fit time about constant in N.
+
     Parameters
     ----------
     n_points : int
-        N.
+        Number of postures N to be fitted.
 
     Returns
     -------
     int
-        ``FIT_BUDGET // N`` clipped to [500, 2000].
+        ``FIT_BUDGET // N`` clipped to [``MIN_DEFAULT_ITER``, ``MAX_DEFAULT_ITER``]
+        = [500, 2000].
 
     """
     n = max(int(n_points), 1)
