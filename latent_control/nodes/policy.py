@@ -508,10 +508,13 @@ class PolicyNode(Node):
         return out
 
     def _check_timeout(self):
+        """End the current run if it is past its timeout; return True if it ended."""
         run = self.run
         if run is not None and time.monotonic() - run['t0'] > run['timeout']:
             run['reached'] = bool(run.get('within', False))
             self._finish('timeout')
+            return True
+        return False
 
     def _tick(self):
         run = self.run
@@ -541,10 +544,7 @@ class PolicyNode(Node):
             run['reached'] = True
             self._finish('reached')
             return
-        now = time.monotonic()
-        if now - run['t0'] > run['timeout']:
-            run['reached'] = bool(run.get('within', False))
-            self._finish('timeout')
+        if self._check_timeout():
             return
         var = float(self.model.decode(z_cmd)[1][0])
         if self._relative:
