@@ -15,7 +15,8 @@ Sections:
    value), and 200 objective evaluations (GPy ``optimize('lbfgsb', max_iters=200)``
    is L-BFGS-B with ``maxiter = maxfun = 200``). Ours is run with GPy's optimiser
    settings (softplus transform, ``maxcor`` 10, ``ftol`` 1e7 eps, ``gtol`` 1e-5)
-   so both follow the same path and the bounds are comparable. Reported: bound at
+   and without the warm-up phase (``warmup=0``) so both follow the same path and
+   the bounds are comparable. Reported: bound at
    the start (must agree to 1e-6), wall time of ``m.optimize()`` (GPy) and of the
    whole ``fit()`` (ours), final bounds, peak RSS, ratio GPy / ours.
 2. ``large``: 12,000 postures of a 19-joint recording (two minutes at 100 Hz) fitted
@@ -177,7 +178,7 @@ def work_ours_vs_gpy(N, M, D, n_eval, seed):
     Yn = synthetic(N, D, seed)
     Z0, U0 = start(Yn, M, seed)
     common = dict(init=Z0, inducing=U0, kernel=KERNEL0, latent_prior=False, jitter=1e-8,
-                  normalise=False, **GPY_SETTINGS)
+                  normalise=False, warmup=0, **GPY_SETTINGS)
     initial = SparseGPLVM(2, **common).fit(Yn, max_iter=0).log_likelihood()
     model = SparseGPLVM(2, **common)
     t0 = time.perf_counter()

@@ -81,6 +81,25 @@ MAX_DEFAULT_ITER = 2000
 #: variables observed with noise of that variance). GPy's VarDTC uses 1e-8.
 DEFAULT_JITTER = 1e-5
 
+#: Warm-up of :meth:`SparseGPLVM.fit`: for the first WARMUP_ITERS iterations the kernel
+#: hyperparameters named in WARMUP_FIXED stay at their initial values (the ``kernel``
+#: setting: variance 1, lengthscale 1), then everything is optimised. From PCA the
+#: lengthscale falls to ~0.4 within 10 iterations, before the latent points have moved,
+#: and the fit then stays in that folded layout, whose map 100 inducing inputs cannot
+#: represent at the data's noise: the bound compensates with 5x the data's noise
+#: variance. Held at l = 1 the latent points unfold first. bench_sparse accuracy, N = 1,000,
+#: M = 100, 2,000 iterations, error to the noise-free postures (full GPLVM, 500 iterations:
+#: 0.00568 / 0.00618): GPLVM draw 0: 0.00469 -> 0.00451, draw 1: 0.00944 -> 0.00487
+#: (bound/N 38.2 -> 46.5; noise 5.4e-4 -> 3.0e-4, the data's 1e-4 and the full model's
+#: 2.8e-4); the noisy LWR sets change by at most 1 %. Holding the lengthscale alone
+#: gave draw 1 0.00508 but draw 0 a mean held-out error 2.2x the full model's (a few
+#: postures encoded in a wrong basin); 100 or 400 iterations instead of 200 change the
+#: errors by < 3 %. Holding the noise instead (at 1e-4 ... 0.3 x the data variance, the
+#: "noise warm-up" of variational GP-LVMs) made draw 1 worse (0.0145-0.0164 at <= 1e-2,
+#: 0.0072-0.0102 at 0.03-0.3). See docs/sparse.md.
+WARMUP_ITERS = 200
+WARMUP_FIXED = ('variance', 'lengthscale')
+
 ENCODERS = ('gp', 'ml', 'll', 'gp+ml', 'bc')
 #: :mod:`latent_control.model_file` kind of saved models.
 FORMAT_KIND = 'sparse_gplvm'
@@ -658,6 +677,17 @@ class SparseGPLVM(GPLVM):
         Overrides of the L-BFGS-B options ``maxcor`` (default 10), ``ftol`` (default
         ``tol``), ``gtol`` (default 1e-6), ``maxls``. GPy's defaults are
         ``{'ftol': 1e7 * eps, 'gtol': 1e-5}``.
+    warmup : int
+        Iterations of the warm-up phase of ``fit`` (default ``WARMUP_ITERS`` = 200,
+        at most half of ``max_iter``; 0: one phase, GPy's path), during which the
+        hyperparameters in ``warmup_fixed`` stay at their initial values; L-BFGS-B
+        then restarts (new curvature memory) with every free hyperparameter.
+    warmup_fixed : tuple of str
+        Names from ``KernelParams.NAMES`` held during the warm-up (default
+        ``WARMUP_FIXED`` = ``('variance', 'lengthscale')``: the latent points unfold
+        before the lengthscale shrinks; see ``WARMUP_ITERS`` for the measurements).
+        Names in ``fixed`` stay fixed throughout; if nothing is left to free, there is
+        no warm-up.
     **settings
         The keyword settings of :class:`latent_control.gplvm.GPLVM`.
 
@@ -667,6 +697,9 @@ class SparseGPLVM(GPLVM):
         Fitted inducing inputs.
     posterior_ : SparsePosterior
         The optimal q(u) used for prediction.
+    warmup_iter_, warmup_fev_ : int
+        Iterations and bound evaluations of the warm-up phase (0 without one);
+        included in ``n_iter_`` / ``n_fev_``.
 
     Notes
     -----
@@ -681,7 +714,8 @@ class SparseGPLVM(GPLVM):
 
     def __init__(self, latent_dim=2, *, n_inducing=100, inducing='kmeans',
                  optimise_inducing=True, jitter=DEFAULT_JITTER, encoder_points=1000,
-                 max_dense_init=5000, optimizer_options=None, **settings):
+                 max_dense_init=5000, optimizer_options=None, warmup=WARMUP_ITERS,
+                 warmup_fixed=WARMUP_FIXED, **settings):
         super().__init__(latent_dim, **settings)
         if isinstance(n_inducing, bool) or not isinstance(n_inducing, numbers.Integral) \
                 or n_inducing < 1:
@@ -713,6 +747,17 @@ class SparseGPLVM(GPLVM):
             if key not in allowed:
                 raise ValueError(f'optimizer_options keys must be in {allowed}, got {key!r}')
         self.optimizer_options = opts
+        if isinstance(warmup, bool) or not isinstance(warmup, numbers.Integral) or warmup < 0:
+            raise ValueError(f'warmup must be an int >= 0, got {warmup!r}')
+        self.warmup = int(warmup)
+        if isinstance(warmup_fixed, str):
+            warmup_fixed = (warmup_fixed,)
+        warmup_fixed = tuple(warmup_fixed)
+        for name in warmup_fixed:
+            if name not in KernelParams.NAMES:
+                raise ValueError(f'warmup_fixed names must be in {KernelParams.NAMES}, got '
+                                 f'{name!r}')
+        self.warmup_fixed = warmup_fixed
 
     def settings(self):
         """Return the constructor settings as a JSON-serialisable dict."""
@@ -722,7 +767,8 @@ class SparseGPLVM(GPLVM):
                   'optimise_inducing': self.optimise_inducing, 'jitter': self.jitter,
                   'encoder_points': self.encoder_points,
                   'max_dense_init': self.max_dense_init,
-                  'optimizer_options': self.optimizer_options})
+                  'optimizer_options': self.optimizer_options,
+                  'warmup': self.warmup, 'warmup_fixed': list(self.warmup_fixed)})
         return s
 
     # ------------------------------------------------------------------ objective
@@ -787,7 +833,11 @@ class SparseGPLVM(GPLVM):
         (N, D), ``sequences`` (N,) or None, ``max_iter``, ``max_fun``; returns self),
         except that ``max_iter=None`` (default) is :func:`default_max_iter` (N):
         2,000 iterations up to N = 1,000, then fewer, 500 from N = 4,000 (an
-        iteration costs O(N M^2), a quarter or less of the full GPLVM's).
+        iteration costs O(N M^2), a quarter or less of the full GPLVM's). The first
+        ``min(warmup, max_iter // 2)`` of them hold the ``warmup_fixed``
+        hyperparameters at their initial values (``warmup_iter_``); the rest optimise
+        everything, from where the warm-up stopped (also when it stopped early on its
+        tolerance).
         """
         data = self._fit_data(Y, sequences, 0 if max_iter is None else max_iter)
         if max_iter is None:
@@ -807,23 +857,22 @@ class SparseGPLVM(GPLVM):
         self._floor = np.zeros(4)
         self._floor[3] = min(self.min_noise, 0.5 * self.kernel.noise)
         self._reset_fit_state()
-        parts = [lat0, U0.ravel()] if self.optimise_inducing else [lat0]
-        x0 = np.concatenate(parts + [self._hyper_to_opt(self._theta0)])
-        self._grad_buf = np.empty_like(x0)
-        x = x0
-        if max_iter > 0:
-            opts = {'maxiter': int(max_iter), 'ftol': self.tol, 'gtol': 1e-6,
-                    'maxfun': int(max_fun) if max_fun is not None else max(15000,
-                                                                           2 * max_iter),
-                    'maxcor': 10}
-            opts.update(self.optimizer_options)
-            res = minimize(self._fun, x0, jac=True, method='L-BFGS-B', options=opts)
-            x = res.x
-            self.n_iter_ = int(res.nit)
-            self.n_fev_ = int(res.nfev)
-            msg = res.message.decode() if isinstance(res.message, bytes) else str(res.message)
-            self.message_ = msg
-            self.converged_ = bool(res.success)
+        self.warmup_iter_ = 0
+        self.warmup_fev_ = 0
+        free = self._free.copy()
+        theta = self._theta0.copy()
+        lat, U = lat0, U0
+        warm = free & ~np.isin(KernelParams.NAMES, self.warmup_fixed)
+        n_warm = min(self.warmup, max_iter // 2) if np.any(warm != free) else 0
+        if n_warm:
+            # phase 1 (WARMUP_ITERS): the latent points move before the kernel shrinks
+            res = self._run_phase(self._phase_vector(lat, U, theta, warm), n_warm, max_fun)
+            lat, _, U, theta = self._unpack(res.x)
+            self.warmup_iter_ = int(res.nit)
+            self.warmup_fev_ = int(res.nfev)
+        x = self._phase_vector(lat, U, theta, free)
+        if max_iter - self.n_iter_ > 0:
+            x = self._run_phase(x, max_iter - self.n_iter_, max_fun).x
         lat, Z, U, theta = self._unpack(x)
         self._latent_params = np.array(lat, dtype=float)
         self.latent_ = np.array(Z, dtype=float)
@@ -832,6 +881,35 @@ class SparseGPLVM(GPLVM):
         self._finalise()
         self.fit_time_ = time.perf_counter() - t0
         return self
+
+    def _phase_vector(self, lat, U, theta, free):
+        """Set the free-hyperparameter mask and fixed values; return the optimiser vector."""
+        self._free = np.array(free, dtype=bool)
+        self._theta0 = np.array(theta, dtype=float)
+        parts = [np.ravel(lat)]
+        if self.optimise_inducing:
+            parts.append(np.ravel(U))
+        x = np.concatenate(parts + [self._hyper_to_opt(self._theta0)])
+        self._grad_buf = np.empty_like(x)
+        return x
+
+    def _run_phase(self, x0, max_iter, max_fun):
+        """Run L-BFGS-B for at most ``max_iter`` iterations; add to n_iter_ / n_fev_."""
+        used = self.n_fev_
+        if max_fun is None:
+            max_fun = max(15000, 2 * max_iter)
+        else:
+            max_fun = max(int(max_fun) - used, 1)
+        opts = {'maxiter': int(max_iter), 'ftol': self.tol, 'gtol': 1e-6,
+                'maxfun': int(max_fun), 'maxcor': 10}
+        opts.update(self.optimizer_options)
+        res = minimize(self._fun, x0, jac=True, method='L-BFGS-B', options=opts)
+        self.n_iter_ += int(res.nit)
+        self.n_fev_ += int(res.nfev)
+        msg = res.message.decode() if isinstance(res.message, bytes) else str(res.message)
+        self.message_ = msg
+        self.converged_ = bool(res.success)
+        return res
 
     def _check_fit_data(self, Yn):
         """Refuse the N x N initialisations (mds, isomap, best) above max_dense_init."""

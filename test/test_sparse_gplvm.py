@@ -323,6 +323,9 @@ def test_load_rejects_corrupt_and_foreign_files(tmp_path):
     ({'inducing': np.full((4, 2), np.nan)}, 'inducing'),
     ({'jitter': -1.0}, 'jitter'),
     ({'encoder_points': 1}, 'encoder_points'),
+    ({'warmup': -1}, 'warmup'),
+    ({'warmup': 2.0}, 'warmup'),
+    ({'warmup_fixed': ('lengthscale', 'width')}, 'warmup_fixed'),
     ({'latent_dim': 0}, 'latent_dim'),
 ])
 def test_constructor_checks(kwargs, match):
@@ -372,8 +375,8 @@ def test_default_iteration_budget_falls_with_n(monkeypatch):
     minimize = sg.minimize
     Y, _ = _synthetic(N=40, D=4)
     monkeypatch.setattr(sg, 'minimize', spy)
-    SparseGPLVM(2, n_inducing=10, seed=0).fit(Y)
-    SparseGPLVM(2, n_inducing=10, seed=0).fit(Y, max_iter=7)
+    SparseGPLVM(2, n_inducing=10, seed=0, warmup=0).fit(Y)
+    SparseGPLVM(2, n_inducing=10, seed=0, warmup=0).fit(Y, max_iter=7)
     assert seen == [2000, 7]
     with pytest.raises(ValueError, match='max_iter'):
         SparseGPLVM(2, n_inducing=4).fit(Y, max_iter=-1)
@@ -402,3 +405,88 @@ def test_fit_projects_initial_points_onto_template_prior():
     np.testing.assert_allclose(sparse.latent_, exact.latent_, atol=1e-12)
     Z = sparse.latent_
     np.testing.assert_allclose(TemplatePrior(seq, 2).project(Z), Z, atol=1e-9)
+
+
+# ---------------------------------------------------------------------- warm-up
+def _recording_fit(model, Y, max_iter):
+    """Fit, recording the kernel hyperparameters of every bound evaluation, (n_fev, 4)."""
+    seen = []
+    terms = model._sparse_terms
+
+    def spy(Z, U, theta):
+        seen.append(np.exp(theta))
+        return terms(Z, U, theta)
+    model._sparse_terms = spy
+    model.fit(Y, max_iter=max_iter)
+    return np.array(seen[:model.n_fev_])          # the last one is _finalise's
+
+
+@pytest.mark.parametrize('fixed_names', [('variance', 'lengthscale'), ('noise',)])
+def test_warmup_holds_hyperparameters_then_frees_them(fixed_names):
+    Y, _ = _synthetic(N=60, D=5)
+    kern = {'variance': 1.0, 'lengthscale': 1.0, 'bias': 0.135, 'noise': 0.01}
+    model = SparseGPLVM(2, n_inducing=8, seed=0, kernel=kern, warmup=6,
+                        warmup_fixed=fixed_names)
+    seen = _recording_fit(model, Y, max_iter=20)
+    assert model.warmup_iter_ == 6 and model.n_iter_ == 20
+    assert 6 < model.warmup_fev_ < model.n_fev_
+    idx = [KernelParams.NAMES.index(n) for n in fixed_names]
+    other = [k for k in range(4) if k not in idx]
+    start = np.array([kern[n] for n in KernelParams.NAMES])
+    warm, after = seen[:model.warmup_fev_], seen[model.warmup_fev_:]
+    np.testing.assert_allclose(warm[:, idx], np.tile(start[idx], (len(warm), 1)),
+                               rtol=1e-14)       # exp(log(.)) round-off only
+    assert np.ptp(warm[:, other], axis=0).min() > 0      # the others move from the start
+    assert np.all(np.abs(np.log(after[-1, idx] / start[idx])) > 1e-3)   # freed
+    np.testing.assert_allclose(after[0], warm[-1])   # phase 2 starts where phase 1 ended
+
+
+def test_warmup_is_at_most_half_the_fit_and_zero_is_one_phase(monkeypatch):
+    import latent_control.sparse_gplvm as sg
+    Y, _ = _synthetic(N=40, D=4)
+    calls = []
+
+    def spy(*args, options, **kwargs):
+        calls.append(options['maxiter'])
+        return minimize(*args, options=options, **kwargs)
+    minimize = sg.minimize
+    monkeypatch.setattr(sg, 'minimize', spy)
+    m = SparseGPLVM(2, n_inducing=6, seed=0, warmup=100).fit(Y, max_iter=10)
+    assert calls == [5, 5] and m.warmup_iter_ == 5
+    calls.clear()
+    m = SparseGPLVM(2, n_inducing=6, seed=0, warmup=0).fit(Y, max_iter=10)
+    assert calls == [10] and m.warmup_iter_ == 0
+    calls.clear()                          # nothing left to free: no warm-up
+    SparseGPLVM(2, n_inducing=6, seed=0, fixed=('variance', 'lengthscale')).fit(Y, max_iter=10)
+    assert calls == [10]
+
+
+def test_warmup_objective_gradient_matches_differences():
+    """Phase 1 optimises a reduced vector (no variance, lengthscale): check its gradient."""
+    Y, _ = _synthetic(N=40, D=5)
+    model = SparseGPLVM(2, n_inducing=6, seed=0, inv_lengthscale_prior=(0.0, 1.0))
+    model.fit(Y, max_iter=4)
+    model._ws = BoundWorkspace(model._Yn, 6, 2)
+    free = np.array([False, False, True, True])
+    x = model._phase_vector(model._latent_params, model.inducing_, model.kernel_.to_log(),
+                            free)
+    assert x.size == 40 * 2 + 6 * 2 + 2
+    x = x + 0.05 * np.random.default_rng(1).standard_normal(x.size)
+    _, g = model._fun(x)
+    num = _num_grad(lambda v: model._fun(v)[0], x, h=1e-4)
+    np.testing.assert_allclose(g, num, rtol=1e-5, atol=1e-5 * np.abs(num).max())
+    theta = model._unpack(x)[3]
+    np.testing.assert_allclose(theta[:2], model.kernel_.to_log()[:2])   # held
+
+
+def test_warmup_fit_stays_below_exact_and_round_trips(tmp_path):
+    Y, _ = _synthetic(N=120, D=6)
+    m = SparseGPLVM(2, n_inducing=15, seed=0, warmup=30).fit(Y, max_iter=90)
+    assert m.warmup_iter_ == 30
+    exact = GPLVM(2, init=m.latent_, kernel=m.kernel_, latent_prior=False).fit(Y, max_iter=0)
+    assert m.log_likelihood(include_priors=False) <= exact.log_likelihood(
+        include_priors=False) + 1e-6
+    path = tmp_path / 'warm.npz'
+    m.save(path)
+    loaded = SparseGPLVM.load(path)
+    assert loaded.warmup == 30 and loaded.warmup_fixed == ('variance', 'lengthscale')
