@@ -329,6 +329,10 @@ def model_figures(model, cpu, d):
         out['heldout_rmse_to_clean'] = rmse(q, d['clean_test'])
         per = np.sqrt(np.mean((q - d['clean_test']) ** 2, axis=1))
         out['heldout_median_rmse'] = float(np.median(per))
+        # without the worst 1 %: one posture outside the training postures' support
+        # (synthetic draw 4) can double the RMSE of 200; printed, not judged
+        keep = np.sort(per)[:len(per) - max(1, len(per) // 100)]
+        out['heldout_trimmed_rmse'] = float(np.sqrt(np.mean(keep ** 2)))
     return out
 
 
@@ -344,7 +348,7 @@ def compare(full, sparse):
     for key in ('loglik_per_point', 'objective_per_point'):
         out[key] = (sparse[key] - full[key]) / abs(full[key])
     for key in ('reconstruction_rmse', 'rmse_to_clean', 'heldout_rmse_to_clean',
-                'heldout_median_rmse'):
+                'heldout_median_rmse', 'heldout_trimmed_rmse'):
         if key in full and key in sparse:
             out[key] = sparse[key] / max(full[key], 1e-300) - 1.0
     out['pass'] = {k: bool(v >= -TARGET_REL) if k.endswith('per_point') else bool(
@@ -353,7 +357,7 @@ def compare(full, sparse):
     return out
 
 
-def work_accuracy(data, M, protocols, seed):
+def work_accuracy(data, M, protocols, seed, sparse_settings=None):
     """
     Full GPLVM vs sparse model on one data set (N ~ 1,000), under several protocols.
 
@@ -361,7 +365,8 @@ def work_accuracy(data, M, protocols, seed):
     class default). Both models start from the same PCA latent points and the same
     initial hyperparameters. Also: the bound at the full model's latent points and
     hyperparameters with only the M inducing inputs optimised (the approximation
-    gap without optimisation luck).
+    gap without optimisation luck). ``sparse_settings``: extra SparseGPLVM settings
+    (e.g. ``{'warmup': 0}`` for the fits before the warm-up phase).
     """
     from latent_control.sparse_gplvm import BoundWorkspace, kmeans_inducing
     d = accuracy_data(data, seed)
@@ -374,7 +379,8 @@ def work_accuracy(data, M, protocols, seed):
             full_models[it_full] = fit_model('full', d['Y'], d['seq'], it_full, seed, {},
                                              cache_tag=data)
         fm, fcpu = full_models[it_full]
-        sm, scpu = fit_model('sparse', d['Y'], d['seq'], it_sparse, seed, {'n_inducing': M})
+        sm, scpu = fit_model('sparse', d['Y'], d['seq'], it_sparse, seed,
+                             {'n_inducing': M, **(sparse_settings or {})})
         f, s = model_figures(fm, fcpu, d), model_figures(sm, scpu, d)
         out['protocols'][name] = {'full': f, 'sparse': s, 'diff': compare(f, s)}
     fm = full_models[max(full_models, key=lambda k: -1 if k is None else k)][0]
@@ -443,7 +449,7 @@ def _fraction_stats(values, full=None):
     return out
 
 
-def work_constraint(task, n, Ms, trials, n_samples, protocols):
+def work_constraint(task, n, Ms, trials, n_samples, protocols, sparse_settings=None):
     """
     Table 5.3 constraint fractions, full vs sparse (each M in Ms), per protocol.
 
@@ -453,6 +459,7 @@ def work_constraint(task, n, Ms, trials, n_samples, protocols):
     tolerances: 5 mm hands offset, 3 mm plane). ``protocols`` maps a name to
     ``[full max_iter, sparse max_iter]`` (None: the class default). ``fixed``: the
     sparse predictor at the full model's points of the first protocol.
+    ``sparse_settings``: extra SparseGPLVM settings of the fitted sparse models.
     """
     from latent_control.demonstrations import make_demonstrations
     from latent_control.experiments.constraints import constraint_fraction
@@ -467,7 +474,7 @@ def work_constraint(task, n, Ms, trials, n_samples, protocols):
             runs = [('full', full)]
             for M in Ms:
                 model, _ = fit_model('sparse', demo.Y, None, it_sparse, trial,
-                                     {'n_inducing': M})
+                                     {'n_inducing': M, **(sparse_settings or {})})
                 runs.append((f'sparse_M{M}', model))
                 if pname == first:
                     runs.append((f'fixed_M{M}', fixed_point_sparse(full, demo.Y, M, trial)))
@@ -559,7 +566,7 @@ def section_scaling(quick):
             'rss_mb_per_1000_points': mem_slope}
 
 
-def section_accuracy(quick, long_iters=None, seeds=(0,)):
+def section_accuracy(quick, long_iters=None, seeds=(0,), sparse_settings=None):
     """Sparse (M = 100) vs full at N ~ 1,000: equal iterations and each model's defaults."""
     if quick:
         protocols = {'equal_iterations': [60, 60], 'sparse_3x': [60, 180]}
@@ -569,23 +576,28 @@ def section_accuracy(quick, long_iters=None, seeds=(0,)):
         sets = ('synthetic', 'lwr_alpha', 'lwr_position', 'lwr_alpha_clean')
     if long_iters:
         protocols['long'] = [long_iters, long_iters]
-    return {'rows': [run_worker('accuracy', data=d, M=100, protocols=protocols, seed=s)
+    return {'sparse_settings': sparse_settings or {},
+            'rows': [run_worker('accuracy', data=d, M=100, protocols=protocols, seed=s,
+                                sparse_settings=sparse_settings)
                      for s in seeds for d in sets if s == seeds[0] or d != 'lwr_alpha_clean']}
 
 
-def section_constraint(quick):
+def section_constraint(quick, sparse_settings=None):
     """Table 5.3 constraint fractions (lwr_plane, bimanual_arms), full vs sparse."""
     if quick:
         return {'rows': [run_worker('constraint', task='lwr_plane', n=None, Ms=[50],
                                     trials=2, n_samples=1000,
-                                    protocols={'equal_iterations': [100, 100]})]}
+                                    protocols={'equal_iterations': [100, 100]},
+                                    sparse_settings=sparse_settings)]}
     protocols = {'equal_iterations': [500, 500], 'defaults': [None, None]}
     rows = [run_worker('constraint', task=t, n=None, Ms=[100, 50], trials=5, n_samples=1000,
-                       protocols=protocols) for t in ('lwr_plane', 'bimanual_arms')]
+                       protocols=protocols, sparse_settings=sparse_settings)
+            for t in ('lwr_plane', 'bimanual_arms')]
     # the issue's size: N = 1,000 plane postures, where M = 100 is a real approximation
     rows.append(run_worker('constraint', task='lwr_plane', n=1000, Ms=[100], trials=3,
-                           n_samples=1000, protocols=protocols))
-    return {'rows': rows}
+                           n_samples=1000, protocols=protocols,
+                           sparse_settings=sparse_settings))
+    return {'sparse_settings': sparse_settings or {}, 'rows': rows}
 
 
 # ---------------------------------------------------------------------- output
@@ -638,21 +650,27 @@ def print_accuracy(acc):
           'training postures, to the noise-free ones, held-out encode-decode to noise-free)')
     print(f'{"data/seed":>17} {"protocol":>16} {"iters f/s":>10} {"cpu f/s":>12} '
           f'{"ll/N f":>8} {"ll/N s":>8} {"d ll":>7} {"d obj":>7} {"d rmse":>7} '
-          f'{"d clean":>8} {"d held":>7}  verdict (ll, clean, held)')
+          f'{"d clean":>8} {"d held":>7} {"med":>7} {"trim":>7}  verdict (ll, clean, held)'
+          '  clean f/s  held f/s')
     for r in acc['rows']:
         for pname, p in r['protocols'].items():
             f, s, d = p['full'], p['sparse'], p['diff']
             keys = [k for k in ('loglik_per_point', 'rmse_to_clean', 'heldout_rmse_to_clean')
                     if k in d]
-            held = d.get('heldout_rmse_to_clean')
-            held_s = f'{100 * held:+6.1f}%' if held is not None else f'{"-":>7}'
+            held_s = ' '.join(f'{100 * d[k]:+6.1f}%' if k in d else f'{"-":>7}' for k in (
+                'heldout_rmse_to_clean', 'heldout_median_rmse', 'heldout_trimmed_rmse'))
+            absolute = f'{f["rmse_to_clean"]:.5f}/{s["rmse_to_clean"]:.5f}'
+            if 'heldout_rmse_to_clean' in f:
+                absolute += (f' {f["heldout_rmse_to_clean"]:.5f}/'
+                             f'{s["heldout_rmse_to_clean"]:.5f}')
             label = f'{r["data"]}/{r.get("seed", 0)}'
             print(f'{label:>17} {pname:>16} {f["n_iter"]:4d}/{s["n_iter"]:<5d} '
                   f'{f["cpu_seconds"]:5.1f}/{s["cpu_seconds"]:<6.1f} '
                   f'{f["loglik_per_point"]:8.3f} {s["loglik_per_point"]:8.3f} '
                   f'{100 * d["loglik_per_point"]:+6.2f}% {100 * d["objective_per_point"]:+6.2f}% '
                   f'{100 * d["reconstruction_rmse"]:+6.1f}% {100 * d["rmse_to_clean"]:+7.1f}% '
-                  f'{held_s}  ' + ' '.join(_flag(d['pass'][k]) for k in keys))
+                  f'{held_s}  ' + ' '.join(_flag(d['pass'][k]) for k in keys)
+                  + f'  {absolute}')
         sp = r['same_points']
         if sp['bound_per_point'] is None:
             print(f'{"":>17} {"same points":>16} bound at the full fit\'s Z and '
@@ -700,8 +718,12 @@ def main(argv=None):
                         help='accuracy: also compare both models at this many iterations')
     parser.add_argument('--seeds', default='0',
                         help='accuracy: comma-separated data/initialisation seeds (e.g. 0,1)')
+    parser.add_argument('--sparse-settings', default='{}',
+                        help='accuracy, constraint: JSON dict of extra SparseGPLVM settings, '
+                        'e.g. \'{"warmup": 0}\' (the fits before the warm-up phase)')
     args = parser.parse_args(argv)
     seeds = tuple(int(s) for s in args.seeds.split(',') if s)
+    extra = json.loads(args.sparse_settings)
     wanted = [s for s in args.sections.split(',') if s]
     for s in wanted:
         if s not in SECTIONS:
@@ -709,8 +731,8 @@ def main(argv=None):
     funcs = {'gpy': lambda: section_gpy(args.quick, args.repeats),
              'large': lambda: section_large(args.quick),
              'scaling': lambda: section_scaling(args.quick),
-             'accuracy': lambda: section_accuracy(args.quick, args.long_iters, seeds),
-             'constraint': lambda: section_constraint(args.quick)}
+             'accuracy': lambda: section_accuracy(args.quick, args.long_iters, seeds, extra),
+             'constraint': lambda: section_constraint(args.quick, extra)}
     res = {'quick': args.quick, 'load_average_start': os.getloadavg()[0]}
     for s in wanted:
         t0 = time.perf_counter()
