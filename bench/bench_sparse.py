@@ -189,13 +189,14 @@ def work_ours_vs_gpy(N, M, D, n_eval, seed):
             'peak_rss_mb': peak_rss_mb()}
 
 
-def work_large(N, D, M, max_iter, seed):
+def work_large(N, D, M, max_iter, seed, sparse_settings=None):
     """Fit the 19-joint recording; time, memory, bound, reconstruction."""
     from latent_control.sparse_gplvm import SparseGPLVM
     Y, seq = recording(N, D, seed=seed)
     base = peak_rss_mb()
     t0 = time.perf_counter()
-    model = SparseGPLVM(2, n_inducing=M, init='pca', seed=seed).fit(Y, seq, max_iter=max_iter)
+    model = SparseGPLVM(2, n_inducing=M, init='pca', seed=seed, **(sparse_settings or {}))
+    model.fit(Y, seq, max_iter=max_iter)
     seconds = time.perf_counter() - t0
     mean, _ = model.decode(model.latent_)
     return {'N': N, 'D': D, 'M': M, 'seconds': seconds, 'n_iter': model.n_iter_,
@@ -544,10 +545,11 @@ def section_gpy(quick, repeats):
     return {'rows': rows}
 
 
-def section_large(quick):
+def section_large(quick, sparse_settings=None):
     """12,000 x 19 fit with 100 inducing points."""
     N = 3000 if quick else 12000
-    return run_worker('large', N=N, D=19, M=100, max_iter=100 if quick else 500, seed=0)
+    return run_worker('large', N=N, D=19, M=100, max_iter=100 if quick else 500, seed=0,
+                      sparse_settings=sparse_settings)
 
 
 def section_scaling(quick):
@@ -719,7 +721,8 @@ def main(argv=None):
     parser.add_argument('--seeds', default='0',
                         help='accuracy: comma-separated data/initialisation seeds (e.g. 0,1)')
     parser.add_argument('--sparse-settings', default='{}',
-                        help='accuracy, constraint: JSON dict of extra SparseGPLVM settings, '
+                        help='large, accuracy, constraint: JSON dict of extra SparseGPLVM '
+                        'settings, '
                         'e.g. \'{"warmup": 0}\' (the fits before the warm-up phase)')
     args = parser.parse_args(argv)
     seeds = tuple(int(s) for s in args.seeds.split(',') if s)
@@ -729,7 +732,7 @@ def main(argv=None):
         if s not in SECTIONS:
             parser.error(f'unknown section {s!r}')
     funcs = {'gpy': lambda: section_gpy(args.quick, args.repeats),
-             'large': lambda: section_large(args.quick),
+             'large': lambda: section_large(args.quick, extra),
              'scaling': lambda: section_scaling(args.quick),
              'accuracy': lambda: section_accuracy(args.quick, args.long_iters, seeds, extra),
              'constraint': lambda: section_constraint(args.quick, extra)}

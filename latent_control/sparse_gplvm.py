@@ -87,16 +87,19 @@ DEFAULT_JITTER = 1e-5
 #: lengthscale falls to ~0.4 within 10 iterations, before the latent points have moved,
 #: and the fit then stays in that folded layout, whose map 100 inducing inputs cannot
 #: represent at the data's noise: the bound compensates with 5x the data's noise
-#: variance. Held at l = 1 the latent points unfold first. bench_sparse accuracy, N = 1,000,
-#: M = 100, 2,000 iterations, error to the noise-free postures (full GPLVM, 500 iterations:
-#: 0.00568 / 0.00618): GPLVM draw 0: 0.00469 -> 0.00451, draw 1: 0.00944 -> 0.00487
-#: (bound/N 38.2 -> 46.5; noise 5.4e-4 -> 3.0e-4, the data's 1e-4 and the full model's
-#: 2.8e-4); the noisy LWR sets change by at most 1 %. Holding the lengthscale alone
-#: gave draw 1 0.00508 but draw 0 a mean held-out error 2.2x the full model's (a few
-#: postures encoded in a wrong basin); 100 or 400 iterations instead of 200 change the
-#: errors by < 3 %. Holding the noise instead (at 1e-4 ... 0.3 x the data variance, the
-#: "noise warm-up" of variational GP-LVMs) made draw 1 worse (0.0145-0.0164 at <= 1e-2,
-#: 0.0072-0.0102 at 0.03-0.3). See docs/sparse.md.
+#: variance. Held at l = 1, the latent points unfold first. bench_sparse accuracy,
+#: N = 1,000, M = 100, 2,000 iterations, error to the noise-free postures (full GPLVM,
+#: 500 iterations, in brackets): GPLVM draw 0: 0.00469 -> 0.00451 (0.00568), draw 1:
+#: 0.00944 -> 0.00487 (0.00618; bound/N 38.2 -> 46.5, noise 5.4e-4 -> 3.0e-4 against
+#: the data's 1e-4 and the full model's 2.8e-4), draw 2: 0.00684 -> 0.00561 (0.00603);
+#: over draws 0-4 and the noisy LWR sets at seeds 0-4, 14 of 15 sets meet every
+#: accuracy target (12 without the warm-up), and the LWR figures move by <= 0.8 points.
+#: Holding the lengthscale alone gave draw 1 0.00508 but draw 0 a held-out RMSE 2.2x
+#: the full model's (a few postures encoded in a wrong basin); 100 warm-up iterations
+#: instead of 200 change the errors to the clean postures by < 1 % (draws 0, 2, 3, 4).
+#: Holding the noise instead (the usual warm-up of variational GP-LVMs) made draw 1
+#: worse at 1e-4 ... 1e-2 x the data variance (0.0124-0.0164) and helped only partly at
+#: 0.1-0.3 (0.0072-0.0079). See docs/sparse.md.
 WARMUP_ITERS = 200
 WARMUP_FIXED = ('variance', 'lengthscale')
 
