@@ -93,7 +93,8 @@ DEFAULT_JITTER = 1e-5
 #: 0.00944 -> 0.00487 (0.00618; bound/N 38.2 -> 46.5, noise 5.4e-4 -> 3.0e-4 against
 #: the data's 1e-4 and the full model's 2.8e-4), draw 2: 0.00684 -> 0.00561 (0.00603);
 #: over draws 0-4 and the noisy LWR sets at seeds 0-4, 14 of 15 sets meet every
-#: accuracy target (12 without the warm-up), and the LWR figures move by <= 0.8 points.
+#: accuracy target (12 without the warm-up), and the LWR figures move by <= 0.8 points;
+#: draws 5-9: 4 of 5 (2 without).
 #: Holding the lengthscale alone gave draw 1 0.00508 but draw 0 a held-out RMSE 2.2x
 #: the full model's (a few postures encoded in a wrong basin); 100 warm-up iterations
 #: instead of 200 change the errors to the clean postures by < 1 % (draws 0, 2, 3, 4).
