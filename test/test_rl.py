@@ -1,8 +1,8 @@
 """Unit tests of latent_control.rl: features, TD(0), soft-max policy, stencil values."""
 
 from latent_control.rl.features import RBFGrid
-from latent_control.rl.policy import axis_actions, sample_actions, softmax_probabilities, \
-    softmax_step
+from latent_control.rl.policy import axis_actions, box_lookahead, sample_actions, \
+    softmax_probabilities, softmax_step
 from latent_control.rl.td0 import td_error, td_update, ValueFunction
 from latent_control.rl.training import _Values, block_means
 import numpy as np
@@ -193,6 +193,45 @@ def test_softmax_step_lookahead():
         softmax_step(vf, np.zeros(2), np.zeros((4, 3)), 0.5, 20.0, greedy=True)
 
 
+def test_box_lookahead_penalises_only_candidates_outside():
+    steps = 0.1 * axis_actions(2, 1.0, diagonals=True)
+    lower, upper = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
+    z = np.array([[0.95, 0.0], [0.0, 0.0], [-0.95, -0.95]])
+    q = np.arange(24, dtype=float).reshape(3, 8) + 10.0
+    q0 = q.copy()
+    out = box_lookahead(q, z, steps, lower, upper, -1.0)
+    cand = z[:, None, :] + steps[None]
+    expected = np.any((cand < lower) | (cand > upper), axis=2)
+    np.testing.assert_array_equal(out, expected)
+    # near +x edge: the three actions with +x leave; the centre point: none leaves;
+    # the (-, -) corner: the five actions with a -x or -y component leave
+    assert out.sum(axis=1).tolist() == [3, 0, 5]
+    np.testing.assert_array_equal(q[out], -1.0)
+    np.testing.assert_array_equal(q[~out], q0[~out])
+
+
+def test_softmax_step_box_rule():
+    grid = RBFGrid([-1.0, -1.0], [1.0, 1.0], 11)
+    # value increasing with x, clamped at the box: +x looks best even at the edge
+    vf = ValueFunction(grid, grid.centres()[:, 0].copy())
+    acts = axis_actions(2, 0.1)
+    edge = np.array([0.99, 0.2])
+    _, i = softmax_step(vf, edge, acts, 0.5, 20.0, greedy=True)
+    assert i == 0
+    # the value function trained with the box rule carries it: +x is never chosen there
+    vf_box = ValueFunction(grid, vf.weights, {'box_penalty': -1.0})
+    z, i = softmax_step(vf_box, edge, acts, 0.5, 20.0, greedy=True)
+    assert i != 0 and np.all(np.abs(z) <= 1.0)
+    # ... nor away from the edge it changes anything
+    assert softmax_step(vf_box, np.zeros(2), acts, 0.5, 20.0, greedy=True)[1] == 0
+    # explicit box, and explicitly off
+    assert softmax_step(vf, edge, acts, 0.5, 20.0, greedy=True,
+                        box=([-1.0, -1.0], [1.0, 1.0]))[1] != 0
+    assert softmax_step(vf_box, edge, acts, 0.5, 20.0, greedy=True, box=None)[1] == 0
+    with pytest.raises(ValueError, match='box'):
+        softmax_step(vf, edge, acts, 0.5, 20.0, greedy=True, box='on')
+
+
 def test_axis_actions():
     a = axis_actions(2, 0.1)
     assert a.shape == (4, 2)
@@ -228,3 +267,16 @@ def test_value_function_save_load(tmp_path):
     assert ValueFunction.load(path, check_model=False).meta['task'] == 'x'
     with pytest.raises(ValueError, match='weights'):
         ValueFunction(grid, np.zeros(3))
+
+
+def test_value_file_carries_the_box_rule(tmp_path):
+    """A loaded value function applies the look-ahead rule it was trained with."""
+    grid = RBFGrid([-1.0, -1.0], [1.0, 1.0], 11)
+    vf = ValueFunction(grid, grid.centres()[:, 0].copy(), {'box_penalty': -1.0})
+    path = tmp_path / 'vf.npz'
+    vf.save(path)
+    back = ValueFunction.load(path)
+    assert back.meta['box_penalty'] == -1.0
+    np.testing.assert_array_equal(back.grid.lower, grid.lower)
+    acts = axis_actions(2, 0.1)
+    assert softmax_step(back, np.array([0.99, 0.2]), acts, 0.5, 20.0, greedy=True)[1] != 0

@@ -2,7 +2,7 @@
 
 from latent_control.rl import IdentityModel, make_task, train_td0
 from latent_control.rl.environment import fast_decoder, LatentEnv, REASONS
-from latent_control.rl.training import make_learner
+from latent_control.rl.training import evaluate_greedy, infeasible_centres, make_learner
 import numpy as np
 import pytest
 
@@ -163,6 +163,12 @@ def test_tasks_settings(name):
         name, ())
     assert task.terminal_update == expected
     assert task.settings()['terminal_update'] == list(task.terminal_update)
+    # the box look-ahead rule, infeasible initial weights and the decaying learning rate
+    # (measured, latent_control.rl.tasks): on the arms task only
+    arms = name == 'bimanual_arms'
+    assert (task.lookahead_box, task.init_infeasible) == (arms, arms)
+    assert task.alpha_tau == (500.0 if arms else None)
+    assert task.settings()['alpha_tau'] == task.alpha_tau
     # the demonstrations keep the constraint and the target is one of them
     assert task.constraint_error(task.Y).max() < 1e-9
     assert task.rewards(task.target[None])[0] == pytest.approx(1.0)
@@ -251,3 +257,67 @@ def test_terminal_update_by_reason(hands):
     assert res.value_functions[0].value(res.env.encode(inside)).mean() == pytest.approx(v[()])
     with pytest.raises(ValueError, match='terminal_update'):
         train_td0(HandsLatent(), task, episodes=1, steps=1, terminal_update=('wall',))
+
+
+def test_infeasible_centres_and_initial_weights(hands):
+    """Centres decoding into the obstacle start at the penalty; the others stay optimistic."""
+    env, grid, _ = make_learner(hands, HandsLatent())
+    bad = infeasible_centres(env, grid)
+    y = env.decode(grid.centres())[0]
+    in_obst = hands.in_obstacle(hands.effectors(y))
+    # the perfect latent model keeps the constraint: only the obstacle (and the joint
+    # limits of the robot's box) can make a centre infeasible
+    assert in_obst.any() and np.all(bad[in_obst])
+    assert not bad.all() and (~bad).sum() > grid.size // 2
+    res = {}
+    for init in (True, False):
+        res[init] = train_td0(HandsLatent(), hands, episodes=1, steps=1, trials=2, seed=0,
+                              eval_starts=2, eval_steps=1, alpha=0.0, init_infeasible=init)
+    W = np.stack([vf.weights for vf in res[True].value_functions])
+    W0 = np.stack([vf.weights for vf in res[False].value_functions])
+    np.testing.assert_array_equal(W[:, bad], hands.penalty)
+    np.testing.assert_array_equal(W[:, ~bad], W0[:, ~bad])
+    assert W0.min() >= 1.0 / (1.0 - hands.gamma)
+
+
+def test_alpha_tau_decays_the_learning_rate(hands):
+    """The rate alpha / (1 + episode / tau): with a tiny tau only the first episode learns."""
+    task = hands.with_settings(obstacles=[], latent_action_magnitude=1.0, steps=20)
+    W = {}
+    for tau, episodes in ((1e-9, 1), (1e-9, 4), (None, 1), (None, 4)):
+        res = train_td0(HandsLatent(), task, episodes=episodes, trials=1, seed=0,
+                        eval_starts=2, eval_steps=1, alpha_tau=tau)
+        W[tau, episodes] = res.value_functions[0].weights
+    np.testing.assert_allclose(W[1e-9, 4], W[1e-9, 1], atol=1e-6)
+    np.testing.assert_array_equal(W[1e-9, 1], W[None, 1])
+    assert np.abs(W[None, 4] - W[None, 1]).max() > 1e-2
+    with pytest.raises(ValueError, match='alpha_tau'):
+        train_td0(HandsLatent(), task, episodes=1, steps=1, alpha_tau=0.0)
+
+
+def test_box_rule_keeps_greedy_runs_inside_the_box(hands):
+    """A value rising towards the box edge leads the greedy policy out unless the rule is on."""
+    task = hands.with_settings(obstacles=[], latent_action_magnitude=1.0, steps=60)
+    model = HandsLatent()
+    # a latent box well inside the joint limits: only the box can end these runs
+    model.latent_ = np.random.default_rng(0).uniform(0.0, 1.0, (200, 2))
+    env, grid, actions = make_learner(task, model)
+    W = 10.0 * grid.centres()[:, 0] - grid.centres()[:, 1]
+    starts = np.array([[0.9, 0.4, 1.0, 0.4], [0.8, 0.2, 0.9, 0.2]])
+    ev = {}
+    for pen in (None, task.penalty):
+        ev[pen] = evaluate_greedy(W, grid, env, actions, task, starts=starts, steps=60,
+                                  box_penalty=pen)['reasons']
+    assert ev[None]['boundary'] == 2
+    assert ev[task.penalty]['boundary'] == 0 and ev[task.penalty]['timeout'] == 2
+    # by default the task's own setting decides
+    for on in (True, False):
+        r = evaluate_greedy(W, grid, env, actions, task.with_settings(lookahead_box=on),
+                            starts=starts, steps=60)['reasons']
+        assert r == ev[task.penalty if on else None]
+    res = train_td0(HandsLatent(), task, episodes=2, steps=5, trials=1, seed=0, eval_starts=2,
+                    eval_steps=1, lookahead_box=True)
+    assert res.value_functions[0].meta['box_penalty'] == task.penalty
+    res = train_td0(HandsLatent(), task, episodes=2, steps=5, trials=1, seed=0, eval_starts=2,
+                    eval_steps=1)
+    assert res.value_functions[0].meta['box_penalty'] is None

@@ -28,8 +28,11 @@ Public API (used by the policy node)
     settings and the latent standardisation ``mean``/``scale``: learner
     coordinates are ``s = (z - mean) / scale`` (z = model latent coordinates);
     ``meta['actions']`` (A, Q) and ``meta['dt']`` are the action set and step.
-``softmax_step(value_fn, z, actions, dt, beta, rng=None, greedy=False)``
+``softmax_step(value_fn, z, actions, dt, beta, rng=None, greedy=False, box='auto')``
     -> ``(z_next (Q,), action index)``: one soft-max (or greedy) look-ahead step.
+    With ``box='auto'`` a value function whose ``meta['box_penalty']`` is set (trained
+    with ``Task.lookahead_box``) gives candidates outside its grid's box that value,
+    the rule it was trained and evaluated with.
 
 Quick use::
 

@@ -9,7 +9,8 @@ with the maximum subtracted (numerically stable; mathematically the same).
 
 import numpy as np
 
-__all__ = ['axis_actions', 'softmax_probabilities', 'sample_actions', 'softmax_step']
+__all__ = ['axis_actions', 'softmax_probabilities', 'sample_actions', 'softmax_step',
+           'box_lookahead']
 
 
 def axis_actions(dim, magnitude=0.1, diagonals=False):
@@ -95,9 +96,14 @@ def sample_actions(q, beta, rng, greedy=False):
     return np.minimum((c < u).sum(axis=1), q.shape[1] - 1)
 
 
-def softmax_step(value_fn, z, actions, dt, beta, rng=None, greedy=False):
+def softmax_step(value_fn, z, actions, dt, beta, rng=None, greedy=False, box='auto',
+                 penalty=-1.0):
     """
     Choose an action by soft-max look-ahead and return the next (latent) point.
+
+    With a box the look-ahead value of a candidate outside it is ``penalty``
+    (:func:`box_lookahead`), the rule the value function was trained with when its
+    ``meta['box_penalty']`` is set.
 
     Parameters
     ----------
@@ -115,6 +121,12 @@ def softmax_step(value_fn, z, actions, dt, beta, rng=None, greedy=False):
         Needed unless ``greedy``.
     greedy : bool
         Take the action with the highest look-ahead value.
+    box : 'auto', None or (lower (Q,), upper (Q,))
+        ``'auto'``: the box of ``value_fn.grid`` with the penalty
+        ``value_fn.meta['box_penalty']`` when that is set (not None), else no rule;
+        None: no rule; a pair: that box with ``penalty``.
+    penalty : float
+        Value of the candidates outside an explicitly given ``box``.
 
     Returns
     -------
@@ -134,6 +146,50 @@ def softmax_step(value_fn, z, actions, dt, beta, rng=None, greedy=False):
         raise ValueError('rng (numpy.random.Generator) is required unless greedy=True')
     cand = z[None, :] + dt * actions
     fn = value_fn.value if hasattr(value_fn, 'value') else value_fn
-    q = np.asarray(fn(cand), dtype=float).reshape(1, -1)
+    q = np.array(fn(cand), dtype=float).reshape(1, -1)
+    if isinstance(box, str):
+        if box != 'auto':
+            raise ValueError(f"box must be 'auto', None or (lower, upper), got {box!r}")
+        box_penalty = getattr(value_fn, 'meta', {}).get('box_penalty')
+        box = None
+        if box_penalty is not None:
+            box, penalty = (value_fn.grid.lower, value_fn.grid.upper), float(box_penalty)
+    if box is not None:
+        lower, upper = (np.broadcast_to(np.asarray(b, dtype=float), z.shape) for b in box)
+        box_lookahead(q, z[None, :], dt * actions, lower, upper, penalty)
     i = int(sample_actions(q, beta, rng, greedy=greedy)[0])
     return cand[i], i
+
+
+def box_lookahead(q, z, steps, lower, upper, penalty):
+    """
+    Give candidates that leave the learner's box the termination penalty, in place.
+
+    A look-ahead point ``z + steps_i`` outside ``[lower, upper]`` ends the episode
+    (state-space boundary) with the reward ``penalty`` and no successor, so its TD
+    target ``r + gamma V`` is exactly ``penalty``; the value function itself, clamped
+    at the box, would return the value of the nearest box point instead.
+
+    Parameters
+    ----------
+    q : numpy.ndarray, shape (B, A)
+        Look-ahead values ``V(z + steps_i)``; modified in place.
+    z : numpy.ndarray, shape (B, Q)
+        Current points.
+    steps : numpy.ndarray, shape (A, Q)
+        ``dt`` times the actions.
+    lower, upper : numpy.ndarray, shape (Q,)
+        The learner's box.
+    penalty : float
+        Termination penalty ``R0``.
+
+    Returns
+    -------
+    numpy.ndarray of bool, shape (B, A)
+        Which candidates were outside.
+
+    """
+    cand = z[:, None, :] + steps[None, :, :]
+    out = np.any((cand < lower) | (cand > upper), axis=2)
+    q[out] = penalty
+    return out

@@ -56,10 +56,9 @@ Choices where the thesis is silent (and why)
   82.2 % (64-90 %, no failed trial) but after 3000 again 52.8 % (3-89 %; 77.8 %
   within twice the success radius, 141 of 1000 greedy runs into the wall): the
   smaller rate delays the decline, it does not stop it. The default run (25 x 5000,
-  alpha 0.4, no terminal-point update) gave 70.6 % (9 trials 83-92 %, 15 trials
-  61-66 %, one 21 %); its failed greedy runs mostly hit the wall (492 of 2500 runs,
-  187 timeouts), the failure the terminal-point update was meant to prevent, which
-  in turn makes paths stall short of the target. ``lwr_plane`` keeps 0.8
+  alpha 0.4, no terminal-point update, none of the rules below) gave 70.6 % (9
+  trials 83-92 %, 15 trials 61-66 %, one 21 %); its failed greedy runs mostly left
+  the learner's box (492 of 2500 runs, 187 timeouts). ``lwr_plane`` keeps 0.8
   (87.6 % after 10 x 1500, per trial 75-94 %; the default 25 x 5000 run 87.6 %,
   every trial 82-93 %).
 - ``terminal_update``: every termination reason on ``bimanual_hands``, none on
@@ -71,6 +70,15 @@ Choices where the thesis is silent (and why)
   52.8 % without, yet the default 25 x 5000 run with it gave 65.1 % (15 of 25 trials
   at 61-68 %, the failed starts walking into the obstacle: 541 of 2500 runs) against
   70.6 % without, so the default stays without.
+- ``bimanual_arms`` ``lookahead_box``, ``init_infeasible`` and ``alpha_tau = 500``
+  (the look-ahead gives steps out of the box the penalty, centres that decode to a
+  terminal state start at the penalty, the learning rate decays; the rules and their
+  measurements are in :mod:`latent_control.rl.training`): 81.5 % after 10 x 3000
+  (seed 0) against 52.8 % without; the default 25 x 5000 run: being measured.
+  ``tau = 500`` episodes: alpha halves by episode 500 (where the constant-rate runs
+  were still near their best, 78.3 % after 800 episodes at alpha 0.8) and is 0.036
+  by episode 5000; no other tau was measured. The other two tasks keep none of the
+  three (their default runs were measured without them).
 - Success (greedy evaluation): the task-space distance to the target falls below
   ``success_radius`` (0.1 m for the hands tasks' 4-vector; 5 % of the larger demo
   extent for ``lwr_plane``) before the episode is terminated or runs out of steps.
@@ -145,6 +153,14 @@ class Task:
     terminal_update : tuple of str
         Termination reasons whose end point also gets the terminal-point value
         update of :func:`latent_control.rl.training.train_td0` (empty: none).
+    lookahead_box : bool
+        Look-ahead candidates outside the learner's box get the value ``penalty``
+        (:func:`latent_control.rl.policy.box_lookahead`), in training and evaluation.
+    init_infeasible : bool
+        RBF centres that decode to a terminal state start at ``penalty`` instead of
+        the optimistic initial weight.
+    alpha_tau : float or None
+        Learning rate ``alpha / (1 + e / alpha_tau)`` in episode ``e`` (None: constant).
 
     """
 
@@ -178,6 +194,9 @@ class Task:
     success_radius: float = 0.1
     learners: tuple = ('gplvm',)
     terminal_update: tuple = ('obstacle', 'boundary', 'constraint', 'variance')
+    lookahead_box: bool = False
+    init_infeasible: bool = False
+    alpha_tau: Optional[float] = None
     demo_seed: int = 0
     info: dict = field(default_factory=dict)
 
@@ -370,7 +389,7 @@ class Task:
         keys = ['name', 'theta', 'reward', 'penalty', 'constraint_tol', 'variance_threshold',
                 'start', 'start_std', 'alpha', 'gamma', 'beta', 'dt', 'episodes', 'steps',
                 'action_magnitude', 'latent_action_magnitude', 'diagonals', 'latent_grid',
-                'full_grid', 'success_radius']
+                'full_grid', 'success_radius', 'lookahead_box', 'init_infeasible', 'alpha_tau']
         out = {k: getattr(self, k) for k in keys}
         out['terminal_update'] = list(self.terminal_update)
         out['target'] = np.asarray(self.target).tolist()
@@ -482,7 +501,8 @@ def make_task(name, **overrides):
         eff = tmp.effectors(Y)
         if name == 'bimanual_arms':
             origin, axes, ti, obstacles, extent = _layout_from_points(eff[:, 0, :], 0.3, False)
-            base.update(constraint_tol=0.005, success_radius=0.1, obstacle_points='all')
+            base.update(constraint_tol=0.005, success_radius=0.1, obstacle_points='all',
+                        lookahead_box=True, init_infeasible=True, alpha_tau=500.0)
         else:
             if 'plane_normal' not in info or 'plane_point' not in info:
                 raise ValueError('lwr_plane demonstrations must give info plane_point and '

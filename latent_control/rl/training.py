@@ -50,11 +50,53 @@ Choices the thesis leaves open
   at alpha 0.8, which also needed a smaller learning rate (see
   :mod:`latent_control.rl.tasks`; runs before the update existed, with an earlier
   GPLVM fit, had given 91.2 % and 88.1 %). Without any update the arms task
-  declines with longer training (52.8 % after 10 x 3000 at alpha 0.4) because its
-  greedy runs walk into the state-space boundary, whose values nothing teaches; the
-  update on boundary ends alone, ``('boundary',)``, gave 75.3 % there (no run into
-  the wall) but 65.1 % in the default 25 x 5000 run (against 70.6 % without; the
-  failed runs then walk into the obstacle), so it is not the default.
+  declines with longer training (52.8 % after 10 x 3000 at alpha 0.4; its failed
+  greedy runs there time out (305 of 1000) or walk into the obstacle (141); in the
+  default 25 x 5000 run 492 of 2500 walk out of the box); the update on boundary
+  ends alone, ``('boundary',)``, gave 75.3 % after 10 x 3000 but 65.1 % in the
+  default 25 x 5000 run (against 70.6 % without; the failed runs then walk into
+  the obstacle), so it is not used. The three rules below replace it there.
+- Look-ahead at the box (``Task.lookahead_box``, setting ``lookahead_box=``): a
+  candidate ``z + dt u`` outside the learner's box gets the value ``R0``
+  (:func:`~latent_control.rl.policy.box_lookahead`), in training and in the greedy
+  evaluation alike. It is exact and needs no decode: that transition ends the
+  episode with the penalty and no successor, so its TD target ``r + gamma V`` is
+  ``R0``, whereas the features, clamped at the box, would give it the value of the
+  nearest box point (unvisited beyond the feasible region, so still optimistic).
+  The value functions store it as ``meta['box_penalty']``, which
+  :func:`~latent_control.rl.policy.softmax_step` applies by default.
+- Infeasible initial weights (``Task.init_infeasible``, ``init_infeasible=``): the
+  RBF centres whose decoded posture would end an episode (obstacle, joint limits,
+  constraint, variance: :func:`infeasible_centres`, one decode of the ``M``
+  centres per learner) start at ``R0`` instead of the optimistic value. No episode
+  passes through them, so TD(0) changes them only through the features they share
+  with visited states, and near an obstacle the look-ahead blends them in: with
+  optimistic weights there the greedy runs cut corners into it.
+- Decaying learning rate (``Task.alpha_tau``, ``alpha_tau=``): in episode ``e`` of
+  an agent the step size is ``alpha / (1 + e / alpha_tau)``, which satisfies the
+  usual stochastic-approximation conditions (sum of the rates infinite, of their
+  squares finite). With a constant rate the learnt value maximum near the target
+  wanders: the reward ``exp(-0.35 d^2)`` of the arms task changes by 0.5 % within
+  0.12 m of the target, so the value there differs from its maximum by only about
+  0.3 of 100, less than the TD updates' fluctuation. Measured (box rule, 10 x 3000,
+  seed 0): the greedy timeouts end at the learnt maximum, which lay 0.10-0.13 m
+  from the target (beyond the 0.1 m success radius) in the five trials with 5-48 %
+  success and 0.05-0.09 m in the five with 65-91 %; with ``alpha_tau = 500`` it
+  lay 0.01-0.09 m away in all ten trials and only 23 of 1000 runs timed out.
+- Measured on ``bimanual_arms`` (10 trials x 3000 episodes, alpha 0.4, seed 0, the
+  default GPLVM, greedy success from 100 held-out starts per trial; end counts of
+  the 1000 greedy runs): none of the rules 52.8 % (3-89 % per trial; 305 timeouts,
+  141 obstacle); box rule 48.2 % (5-91 %; 363 timeouts, 135 obstacle, no boundary);
+  box rule and infeasible weights 74.7 % (nine trials 72-88 %, one 5 %; 232
+  timeouts, 11 obstacle); ``alpha_tau = 500`` alone 81.2 % (63-87 %; 23 timeouts,
+  110 obstacle, 49 constraint, 6 boundary); all three 81.5 % (nine trials 82-87 %,
+  one 63 %; 160 timeouts, 15 obstacle, 10 constraint, no boundary). The timeouts
+  left with all three mostly start beyond the wall, where the reward (about 0.04 at
+  3 m) and so the learnt value is small and flat (0-7): the greedy runs stall there
+  instead of finding the corridor (only 1.9 % of the runs came within twice the
+  success radius without reaching it). The default
+  25 x 5000 run with all three: being measured. ``bimanual_hands`` and ``lwr_plane``
+  keep none of them (their default runs, 85 % and 87.6 %, were measured without).
 - Reward curve: the mean over trials of the accumulated episode reward (penalty
   included), averaged in blocks of ``block`` episodes (default ``episodes // 50``,
   at least 1); the per-trial block means give the ``+-`` s.d. band.
@@ -70,7 +112,7 @@ import time
 
 from latent_control.rl.environment import LatentEnv, REASONS
 from latent_control.rl.features import RBFGrid
-from latent_control.rl.policy import axis_actions, sample_actions
+from latent_control.rl.policy import axis_actions, box_lookahead, sample_actions
 from latent_control.rl.td0 import td_error, ValueFunction
 import numpy as np
 
@@ -278,6 +320,29 @@ class _Values:
         Wf[idx] += step[:, None] * val
 
 
+def infeasible_centres(env, grid):
+    """
+    Return which RBF centres decode to a state that would end an episode.
+
+    Parameters
+    ----------
+    env : LatentEnv
+        The learner's environment (decode and termination rules).
+    grid : RBFGrid
+        The value function's basis functions.
+
+    Returns
+    -------
+    numpy.ndarray of bool, shape (M,)
+        True where :meth:`LatentEnv.evaluate` of the centre's decoded posture gives
+        a termination reason (obstacle, joint limits, constraint, variance).
+
+    """
+    C = grid.centres()
+    y, var = env.decode(C)
+    return env.evaluate(C, y, var)[1] > 0
+
+
 def _terminal_codes(spec):
     """Return the reason codes (int array) a ``terminal_update`` setting names."""
     if spec is True or spec is False:
@@ -345,6 +410,11 @@ def train_td0(latent_model, task, *, episodes=None, steps=None, trials=1, seed=0
     eval_seed = int(s.pop('eval_seed', seed + 1))
     n_snap = int(s.pop('snapshots', 0))
     update_codes = _terminal_codes(s.pop('terminal_update', task.terminal_update))
+    box_rule = bool(s.pop('lookahead_box', task.lookahead_box))
+    init_infeasible = bool(s.pop('init_infeasible', task.init_infeasible))
+    alpha_tau = s.pop('alpha_tau', task.alpha_tau)
+    if alpha_tau is not None and not float(alpha_tau) > 0:
+        raise ValueError(f'alpha_tau must be positive or None, got {alpha_tau!r}')
     learner = s.pop('learner', type(latent_model).__name__)
     env_kw = {k: s.pop(k) for k in ('tracking', 'tau', 'noise_std', 'encode_method', 'margin')
               if k in s}
@@ -355,6 +425,8 @@ def train_td0(latent_model, task, *, episodes=None, steps=None, trials=1, seed=0
     env, grid, actions = make_learner(task, latent_model, **grid_kw, **env_kw)
     rng = np.random.default_rng(seed)
     W = init_scale * (1.0 + 0.1 * rng.random((trials, grid.size)))
+    if init_infeasible:
+        W[:, infeasible_centres(env, grid)] = task.penalty
 
     t0 = time.perf_counter()
     c0 = time.process_time()
@@ -375,13 +447,16 @@ def train_td0(latent_model, task, *, episodes=None, steps=None, trials=1, seed=0
     n_active = trials
     while True:
         qv, v, state = vals.lookahead(Wf, rowoff, S)
+        if box_rule:
+            box_lookahead(qv, S, steps_a, grid.lower, grid.upper, task.penalty)
         a = sample_actions(qv, beta, rng)
         S_cmd = S + steps_a[a]
         S_new, y, r, reason, x, _ = env.step(S_cmd, y, rng)
         v_new = qv[np.arange(trials), a] if perfect else vals.value(Wf, rowoff, S_new)
         terminal = reason > 0
         delta = td_error(r, v, v_new, gamma, terminal)
-        step = alpha * delta
+        alpha_t = alpha if alpha_tau is None else alpha / (1.0 + ep / float(alpha_tau))
+        step = alpha_t * delta
         if n_active < trials:
             step *= active
         vals.update(Wf, state, step, rowoff, S)
@@ -391,7 +466,8 @@ def train_td0(latent_model, task, *, episodes=None, steps=None, trials=1, seed=0
                 ti, tv = grid.active(S_cmd[t], check=False)
                 ti += rowoff[t, None]
                 vt = np.einsum('bk,bk->b', Wf[ti], tv)
-                Wf[ti] += (alpha * (r[t] - vt))[:, None] * tv
+                at = alpha_t if np.ndim(alpha_t) == 0 else alpha_t[t]
+                Wf[ti] += (at * (r[t] - vt))[:, None] * tv
         agent_steps += n_active
         acc += r
         t_ep += 1
@@ -427,17 +503,19 @@ def train_td0(latent_model, task, *, episodes=None, steps=None, trials=1, seed=0
     meta = {'learner': learner, 'task': task.name, 'alpha': alpha, 'gamma': gamma,
             'beta': beta, 'dt': dt, 'episodes': episodes, 'steps': steps,
             'mean': env.mean.tolist(), 'scale': env.scale.tolist(),
-            'actions': actions.tolist(), 'tracking': env.tracking}
+            'actions': actions.tolist(), 'tracking': env.tracking,
+            'box_penalty': float(task.penalty) if box_rule else None}
     vfs = [ValueFunction(grid, W[i].copy(), dict(meta, trial=i, seed=seed))
            for i in range(trials)]
     evaluation = evaluate_greedy(W, grid, env, actions, task, n_starts=eval_starts,
-                                 steps=eval_steps, seed=eval_seed)
+                                 steps=eval_steps, seed=eval_seed,
+                                 box_penalty=task.penalty if box_rule else None)
     return TrainResult(vfs, rewards, curve, curve_std, block, evaluation['success_rate'],
                        evaluation, agent_steps, seconds, env, actions, snapshots, cpu_seconds)
 
 
 def evaluate_greedy(W, grid, env, actions, task, *, n_starts=100, steps=None, seed=1,
-                    starts=None, keep_paths=10):
+                    starts=None, keep_paths=10, box_penalty='task'):
     """
     Run the greedy policies of all trials from the same held-out starts.
 
@@ -463,6 +541,11 @@ def evaluate_greedy(W, grid, env, actions, task, *, n_starts=100, steps=None, se
         Start postures instead of :meth:`Task.heldout_starts`.
     keep_paths : int
         Trial-0 paths kept (task and learner coordinates) for figures.
+    box_penalty : 'task', float or None
+        The look-ahead value of candidates outside the learner's box
+        (:func:`~latent_control.rl.policy.box_lookahead`; the value functions' rule
+        ``meta['box_penalty']``); ``'task'``: ``task.penalty`` when
+        ``task.lookahead_box``, else None; None: the value function alone.
 
     Returns
     -------
@@ -480,6 +563,10 @@ def evaluate_greedy(W, grid, env, actions, task, *, n_starts=100, steps=None, se
 
     """
     W = np.atleast_2d(W)
+    if isinstance(box_penalty, str):
+        if box_penalty != 'task':
+            raise ValueError(f"box_penalty must be 'task', a float or None, got {box_penalty!r}")
+        box_penalty = task.penalty if task.lookahead_box else None
     steps = int(task.steps if steps is None else steps)
     if starts is None:
         starts = task.heldout_starts(n_starts, seed)
@@ -515,6 +602,8 @@ def evaluate_greedy(W, grid, env, actions, task, *, n_starts=100, steps=None, se
             break
         k = np.flatnonzero(running)
         qv, _, _ = vals.lookahead(Wf, rows[k] * grid.size, S[k])
+        if box_penalty is not None:
+            box_lookahead(qv, S[k], vals.steps, grid.lower, grid.upper, box_penalty)
         a = np.argmax(qv, axis=1)
         S_new, y_new, _, reason, x, cerr = env.step(S[k] + vals.steps[a], y[k], rng)
         eff = task.effectors(y_new)[:, 0, :]
