@@ -74,7 +74,9 @@ Choices where the thesis is silent (and why)
   (the look-ahead gives steps out of the box the penalty, centres that decode to a
   terminal state start at the penalty, the learning rate decays; the rules and their
   measurements are in :mod:`latent_control.rl.training`): 81.5 % after 10 x 3000
-  (seed 0) against 52.8 % without; the default 25 x 5000 run: being measured.
+  (seed 0) against 52.8 % without (66.3 % at seed 1); the default 25 x 5000 run
+  78.4 % against 70.6 % (22 trials 82-88 %, three at 17, 19 and 63 %; no greedy
+  run left the box, 34 of 2500 hit the obstacle, 481 timed out).
   ``tau = 500`` episodes: alpha halves by episode 500 (where the constant-rate runs
   were still near their best, 78.3 % after 800 episodes at alpha 0.8) and is 0.036
   by episode 5000; no other tau was measured. The other two tasks keep none of the

@@ -94,8 +94,21 @@ Choices the thesis leaves open
   left with all three mostly start beyond the wall, where the reward (about 0.04 at
   3 m) and so the learnt value is small and flat (0-7): the greedy runs stall there
   instead of finding the corridor (only 1.9 % of the runs came within twice the
-  success radius without reaching it). The default
-  25 x 5000 run with all three: being measured. ``bimanual_hands`` and ``lwr_plane``
+  success radius without reaching it). Seed 1 (other held-out starts too) gave
+  66.3 % (eight trials 77-83 %, two at 21 and 4 %, whose learnt maxima lay 0.13
+  and 0.16 m from the target against 0.03-0.09 m in the other eight): the decay
+  makes a maximum off the target rarer, it does not rule it out. Shifting the grid
+  (widened by up to one spacing) so that a centre lies on the target's latent
+  point made it worse: 16.9 % at seed 1 (one trial 84 %, the others 0-62 %; 783
+  timeouts, 38.5 % within twice the radius) and 43.8 % in a 25 x 5000 run (ten
+  trials 0-1 %), so it was dropped. The default
+  25 x 5000 run with all three: 78.4 % (22 trials 82-88 %, three at 17, 19 and
+  63 %; of 2500 greedy runs 481 timed out, 34 hit the obstacle, 25 broke the
+  constraint, none left the box; 84.4 % came within twice the success radius)
+  against 70.6 % without; hands within 2.8 mm of 0.1 m apart on every successful
+  path; PCA 0 % as before (2434 of its 2500 runs end on the constraint). Training
+  took 1361 + 1081 CPU s (GPLVM + PCA, shared machine) against 1002 + 244 before:
+  fewer episodes end early, PCA's least. ``bimanual_hands`` and ``lwr_plane``
   keep none of them (their default runs, 85 % and 87.6 %, were measured without).
 - Reward curve: the mean over trials of the accumulated episode reward (penalty
   included), averaged in blocks of ``block`` episodes (default ``episodes // 50``,
