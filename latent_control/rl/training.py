@@ -101,7 +101,12 @@ Choices the thesis leaves open
   (widened by up to one spacing) so that a centre lies on the target's latent
   point made it worse: 16.9 % at seed 1 (one trial 84 %, the others 0-62 %; 783
   timeouts, 38.5 % within twice the radius) and 43.8 % in a 25 x 5000 run (ten
-  trials 0-1 %), so it was dropped. The default
+  trials 0-1 %), so it was dropped. Also at seed 1 (lead, session 10):
+  ``alpha_tau = 200`` with the other two rules 62.7 % (two trials at 3 %, 331
+  timeouts), and the box rule with the decay but without the infeasible weights
+  73.8 % (every trial 59-81 %; 53 timeouts, 102 obstacle, 107 constraint): the
+  infeasible weights remove the obstacle ends but leave some trials with a maximum
+  off the target. The default
   25 x 5000 run with all three: 78.4 % (22 trials 82-88 %, three at 17, 19 and
   63 %; of 2500 greedy runs 481 timed out, 34 hit the obstacle, 25 broke the
   constraint, none left the box; 84.4 % came within twice the success radius)
