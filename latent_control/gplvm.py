@@ -796,14 +796,7 @@ class GPLVM(metaclass=_ModelType):
             fixed = KernelParams.NAMES
         elif fixed is False or fixed is None:
             fixed = ()
-        elif isinstance(fixed, str):
-            fixed = (fixed,)
-        fixed = tuple(fixed)
-        for name in fixed:
-            if name not in KernelParams.NAMES:
-                raise ValueError(f'fixed hyperparameter names must be in {KernelParams.NAMES}, '
-                                 f'got {name!r}')
-        self.fixed = fixed
+        self.fixed = KernelParams.check_names(fixed, 'fixed')
         if isinstance(latent_prior, bool) or latent_prior is None:
             self.latent_prior = bool(latent_prior)
         else:

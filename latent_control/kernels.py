@@ -225,6 +225,34 @@ class KernelParams:
         """Return the hyperparameters as a plain dict of floats."""
         return {name: getattr(self, name) for name in self.NAMES}
 
+    @classmethod
+    def check_names(cls, names, argument):
+        """
+        Return hyperparameter names as a tuple, each checked against ``NAMES``.
+
+        Parameters
+        ----------
+        names : str or iterable of str
+            One name or several.
+        argument : str
+            The caller's argument name, for the error message.
+
+        Returns
+        -------
+        tuple of str
+
+        Raises
+        ------
+        ValueError
+            If a name is not one of ``NAMES``.
+
+        """
+        names = (names,) if isinstance(names, str) else tuple(names)
+        for name in names:
+            if name not in cls.NAMES:
+                raise ValueError(f'{argument} names must be in {cls.NAMES}, got {name!r}')
+        return names
+
 
 def kernel_matrix(Z, params, jitter=0.0, return_se=False):
     """

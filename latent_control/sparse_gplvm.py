@@ -754,14 +754,7 @@ class SparseGPLVM(GPLVM):
         if isinstance(warmup, bool) or not isinstance(warmup, numbers.Integral) or warmup < 0:
             raise ValueError(f'warmup must be an int >= 0, got {warmup!r}')
         self.warmup = int(warmup)
-        if isinstance(warmup_fixed, str):
-            warmup_fixed = (warmup_fixed,)
-        warmup_fixed = tuple(warmup_fixed)
-        for name in warmup_fixed:
-            if name not in KernelParams.NAMES:
-                raise ValueError(f'warmup_fixed names must be in {KernelParams.NAMES}, got '
-                                 f'{name!r}')
-        self.warmup_fixed = warmup_fixed
+        self.warmup_fixed = KernelParams.check_names(warmup_fixed, 'warmup_fixed')
 
     def settings(self):
         """Return the constructor settings as a JSON-serialisable dict."""

@@ -119,3 +119,11 @@ def test_se_rows_matches_se():
     K = se_rows(A, np.ascontiguousarray(B.T), np.sum(B ** 2, axis=1), -0.5 / 1.3 ** 2)
     np.testing.assert_allclose(K, se(A, B, 1.0, 1.3), rtol=1e-12, atol=1e-15)
     assert K.flags['C_CONTIGUOUS'] and K.shape == (5, 9)
+
+
+def test_check_names_accepts_one_or_several_and_rejects_unknown():
+    assert KernelParams.check_names('noise', 'fixed') == ('noise',)
+    assert KernelParams.check_names(['variance', 'bias'], 'fixed') == ('variance', 'bias')
+    assert KernelParams.check_names((), 'fixed') == ()
+    with pytest.raises(ValueError, match='warmup_fixed names must be in'):
+        KernelParams.check_names(('noise', 'scale'), 'warmup_fixed')
