@@ -169,6 +169,10 @@ def test_tasks_settings(name):
     assert (task.lookahead_box, task.init_infeasible) == (arms, arms)
     assert task.alpha_tau == (500.0 if arms else None)
     assert task.settings()['alpha_tau'] == task.alpha_tau
+    # the latent action and the initial weights' spread (measured, latent_control.rl.tasks)
+    assert task.latent_action_magnitude == {'bimanual_hands': 0.3, 'bimanual_arms': 0.3}.get(name)
+    assert task.init_spread == (1e-3 if arms else 0.1)
+    assert task.settings()['init_spread'] == task.init_spread
     # the demonstrations keep the constraint and the target is one of them
     assert task.constraint_error(task.Y).max() < 1e-9
     assert task.rewards(task.target[None])[0] == pytest.approx(1.0)
@@ -293,6 +297,25 @@ def test_alpha_tau_decays_the_learning_rate(hands):
     assert np.abs(W[None, 4] - W[None, 1]).max() > 1e-2
     with pytest.raises(ValueError, match='alpha_tau'):
         train_td0(HandsLatent(), task, episodes=1, steps=1, alpha_tau=0.0)
+
+
+def test_init_spread_sets_the_random_part_of_the_initial_weights(hands):
+    """Weights start uniform in [1, 1 + spread) / (1 - gamma); a negative spread is refused."""
+    top = 1.0 / (1.0 - hands.gamma)
+    for spread in (0.1, 1e-3, 0.0):
+        res = train_td0(HandsLatent(), hands, episodes=1, steps=1, trials=3, seed=0,
+                        eval_starts=2, eval_steps=1, alpha=0.0, init_spread=spread,
+                        init_infeasible=False)
+        W = np.stack([vf.weights for vf in res.value_functions])
+        assert W.min() >= top and W.max() < top * (1.0 + spread) + 1e-12
+        if spread:
+            # random: the trials differ and the spread is used, not just bounded
+            assert W.max() - W.min() > 0.5 * spread * top
+            assert not np.allclose(W[0], W[1])
+        else:
+            np.testing.assert_array_equal(W, top)
+    with pytest.raises(ValueError, match='init_spread'):
+        train_td0(HandsLatent(), hands, episodes=1, steps=1, init_spread=-0.1)
 
 
 def test_box_rule_keeps_greedy_runs_inside_the_box(hands):

@@ -163,6 +163,8 @@ class Task:
         the optimistic initial weight.
     alpha_tau : float or None
         Learning rate ``alpha / (1 + e / alpha_tau)`` in episode ``e`` (None: constant).
+    init_spread : float
+        Initial weights are uniform in ``[1, 1 + init_spread) / (1 - gamma)``.
 
     """
 
@@ -199,6 +201,7 @@ class Task:
     lookahead_box: bool = False
     init_infeasible: bool = False
     alpha_tau: Optional[float] = None
+    init_spread: float = 0.1
     demo_seed: int = 0
     info: dict = field(default_factory=dict)
 
@@ -391,7 +394,8 @@ class Task:
         keys = ['name', 'theta', 'reward', 'penalty', 'constraint_tol', 'variance_threshold',
                 'start', 'start_std', 'alpha', 'gamma', 'beta', 'dt', 'episodes', 'steps',
                 'action_magnitude', 'latent_action_magnitude', 'diagonals', 'latent_grid',
-                'full_grid', 'success_radius', 'lookahead_box', 'init_infeasible', 'alpha_tau']
+                'full_grid', 'success_radius', 'lookahead_box', 'init_infeasible', 'alpha_tau',
+                'init_spread']
         out = {k: getattr(self, k) for k in keys}
         out['terminal_update'] = list(self.terminal_update)
         out['target'] = np.asarray(self.target).tolist()
@@ -504,7 +508,8 @@ def make_task(name, **overrides):
         if name == 'bimanual_arms':
             origin, axes, ti, obstacles, extent = _layout_from_points(eff[:, 0, :], 0.3, False)
             base.update(constraint_tol=0.005, success_radius=0.1, obstacle_points='all',
-                        lookahead_box=True, init_infeasible=True, alpha_tau=500.0)
+                        lookahead_box=True, init_infeasible=True, alpha_tau=500.0,
+                        latent_action_magnitude=0.3, init_spread=1e-3)
         else:
             if 'plane_normal' not in info or 'plane_point' not in info:
                 raise ValueError('lwr_plane demonstrations must give info plane_point and '

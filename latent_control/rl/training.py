@@ -396,7 +396,8 @@ def train_td0(latent_model, task, *, episodes=None, steps=None, trials=1, seed=0
         Seed of the random generator.
     **settings
         ``alpha, gamma, beta, dt`` (override the task's), ``grid_n``, ``width``,
-        ``init_scale`` (``1 / (1 - gamma)``; weights uniform in ``init_scale [1, 1.1)``),
+        ``init_scale`` (``1 / (1 - gamma)``) and ``init_spread`` (default
+        ``task.init_spread``; weights uniform in ``init_scale [1, 1 + init_spread)``),
         ``block``, ``eval_starts`` (100), ``eval_steps``,
         ``eval_seed``, ``snapshots`` (number of trial-0 trajectories kept, 0),
         ``tracking``, ``tau``, ``noise_std``, ``encode_method``, ``margin``,
@@ -422,6 +423,9 @@ def train_td0(latent_model, task, *, episodes=None, steps=None, trials=1, seed=0
     beta = float(s.pop('beta', task.beta))
     dt = float(s.pop('dt', task.dt))
     init_scale = float(s.pop('init_scale', 1.0 / (1.0 - gamma)))
+    init_spread = float(s.pop('init_spread', task.init_spread))
+    if not init_spread >= 0.0:
+        raise ValueError(f'init_spread must be >= 0, got {init_spread!r}')
     block = int(s.pop('block', max(1, episodes // 50)))
     eval_starts = int(s.pop('eval_starts', 100))
     eval_steps = int(s.pop('eval_steps', steps))
@@ -442,7 +446,7 @@ def train_td0(latent_model, task, *, episodes=None, steps=None, trials=1, seed=0
     task = task.with_settings(dt=dt)
     env, grid, actions = make_learner(task, latent_model, **grid_kw, **env_kw)
     rng = np.random.default_rng(seed)
-    W = init_scale * (1.0 + 0.1 * rng.random((trials, grid.size)))
+    W = init_scale * (1.0 + init_spread * rng.random((trials, grid.size)))
     if init_infeasible:
         W[:, infeasible_centres(env, grid)] = task.penalty
 
