@@ -81,6 +81,26 @@ Choices where the thesis is silent (and why)
   were still near their best, 78.3 % after 800 episodes at alpha 0.8) and is 0.036
   by episode 5000; no other tau was measured. The other two tasks keep none of the
   three (their default runs were measured without them).
+- ``bimanual_arms`` latent action 0.3 (as ``bimanual_hands``) and initial weights
+  ``1e-3`` apart (``init_spread``; ``0.1`` on the other tasks). Measured with the three
+  rules above, 10 trials x 3000 episodes, seed 1 (where the rules alone gave 66.3 %,
+  two trials at 21 and 4 %): after 3000 episodes the weights of the centres around the
+  target still differed by up to 11 across trials (94-106). The random part of the
+  initial weights lies in directions of weight space that the visited states do not
+  constrain, and at 0.1 it is 20 times the value contrast near the target (about 0.5
+  of 100), so some trials kept a maximum off the target. Spread 0.01: 79.1 %; 0.001:
+  80.6 % (every trial 77-83 %; success within twice the radius equal to success, so no
+  maximum off the target). The failures left were starts beyond the wall: at 0.005
+  latent units per step a path round the wall takes 500 or more steps and
+  ``0.99^500 = 0.007`` hides the target's value (100) under the local rewards
+  (0.04-0.3); the learnt value there was about 0 and flat and the greedy runs stalled.
+  With spread 0.001, latent action 0.2: 90.7 % (every trial 82-98 %); 0.3: 93.0 %
+  (83-99 %; 60 timeouts, 10 constraint, none into the obstacle or out of the box).
+  0.3 is the hands task's latent action (same standardised latent units); the plane
+  task keeps 0.1 (its default run, 87.6 %, was measured with it). Also measured and
+  dropped: ending training episodes at the success radius with the value of staying
+  there, ``r / (1 - gamma)``, 74.8 % (seed 0) and 60.2 % (seed 1) against 81.5 % and
+  66.3 % without (action 0.1, spread 0.1).
 - Success (greedy evaluation): the task-space distance to the target falls below
   ``success_radius`` (0.1 m for the hands tasks' 4-vector; 5 % of the larger demo
   extent for ``lwr_plane``) before the episode is terminated or runs out of steps.

@@ -18,7 +18,11 @@ Choices the thesis leaves open
   reward, short of the target (the same happened with weights uniform in
   ``[0, 1 / (1 - gamma))``: the hovering plateau's value ``r / (1 - gamma)`` beat
   the unvisited target's mean initial value); optimism everywhere makes the soft-max
-  explore what it has not seen until the values there are learnt.
+  explore what it has not seen until the values there are learnt. The random part,
+  ``init_spread`` (``Task.init_spread``, 0.1 by default, 0.001 on ``bimanual_arms``),
+  persists where the visited states leave the weights unconstrained; on the arms task
+  it was larger than the value contrast near the target and left maxima off the
+  target (measured in :mod:`latent_control.rl.tasks`).
 - Terminal points: the look-ahead evaluates ``V(z + dt u)`` also where the step
   would end the episode (inside an obstacle, beyond the boundary), but TD(0) only
   updates the states an episode passes through, so those values kept their
