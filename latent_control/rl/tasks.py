@@ -100,7 +100,11 @@ Choices where the thesis is silent (and why)
   task keeps 0.1 (its default run, 87.6 %, was measured with it). Also measured and
   dropped: ending training episodes at the success radius with the value of staying
   there, ``r / (1 - gamma)``, 74.8 % (seed 0) and 60.2 % (seed 1) against 81.5 % and
-  66.3 % without (action 0.1, spread 0.1).
+  66.3 % without (action 0.1, spread 0.1). The default 25 x 5000 run with all five
+  settings: 95.6 % (every trial 84-99 %; of 2500 greedy runs 86 timed out and 25, one
+  start in every trial, broke the constraint; none hit the obstacle or left the box;
+  hands within 4.3 mm of 0.1 m apart on every successful path); PCA 0 % (2425 runs
+  break the constraint).
 - Success (greedy evaluation): the task-space distance to the target falls below
   ``success_radius`` (0.1 m for the hands tasks' 4-vector; 5 % of the larger demo
   extent for ``lwr_plane``) before the episode is terminated or runs out of steps.
