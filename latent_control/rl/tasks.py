@@ -95,7 +95,9 @@ Choices where the thesis is silent (and why)
   ``0.99^500 = 0.007`` hides the target's value (100) under the local rewards
   (0.04-0.3); the learnt value there was about 0 and flat and the greedy runs stalled.
   With spread 0.001, latent action 0.2: 90.7 % (every trial 82-98 %); 0.3: 93.0 %
-  (83-99 %; 60 timeouts, 10 constraint, none into the obstacle or out of the box).
+  (83-99 %; 60 timeouts, 10 constraint, none into the obstacle or out of the box);
+  0.3 with the spread 0.1: 87.1 % (one trial at 21 %, success within twice the
+  radius 95.6 %), so both settings are needed.
   0.3 is the hands task's latent action (same standardised latent units); the plane
   task keeps 0.1 (its default run, 87.6 %, was measured with it). Also measured and
   dropped: ending training episodes at the success radius with the value of staying
