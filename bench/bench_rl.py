@@ -1,19 +1,19 @@
 """
 Benchmark: TD(0) training speed (agent-steps per second) for every RL task and learner.
 
-Run: ``OMP_NUM_THREADS=1 .venv/bin/python bench/bench_rl.py [--trials 25] [--episodes 4]
-[--json out.json]``. Every learner trains ``trials`` agents in one batch for
-``episodes`` episodes of the task's length (episodes end early on termination), and
-the script reports wall-clock and CPU agent-steps per second (CPU time is the
-honest figure on a shared machine), plus the estimated minutes of a full 25-trial
-Fig. 5.7 run (25 x 5000 x 500 agent-steps of the 2-D learner at the measured CPU
-speed; the 4-D learner runs in parallel in the second process and its episodes are
-shorter). The estimate is an upper bound: the first episodes of a run end early
-(optimistic initial values drive the agents into terminations), so start sampling
-and encoding dominate a short benchmark, while in a full run most episodes last
-their 500 steps. Measured (this machine, 2026-12-13, 25 trials x 3000 episodes):
-36.9 M agent-steps of the 2-D learner in 312 s CPU (118 k agent-steps/s), i.e.
-about 9 minutes CPU for the full 5000 episodes.
+Run: ``OMP_NUM_THREADS=1 .venv/bin/python bench/bench_rl.py [--trials 25] [--episodes 10]
+[--fig57-episodes 300] [--json out.json]``. Every learner trains ``trials`` agents in
+one batch for ``episodes`` episodes of the task's length (episodes end early on
+termination), and the script reports wall-clock and CPU agent-steps per second (CPU
+time is the honest figure on a shared machine). Those short runs are dominated by
+the first episodes, which end early (optimistic initial values drive the agents
+into terminations), so start sampling and encoding weigh more than in a full run.
+The minutes of a full 25-trial Fig. 5.7 run (25 x 5000 x 500 agent-steps of the 2-D
+learner; the 4-D learner runs in parallel in the second process and its episodes
+are shorter) are therefore estimated from a separate, longer run of the 2-D learner
+(25 trials x ``fig57_episodes``, by when most episodes last their 500 steps).
+Measured (this machine, 2026-12-14): 300 episodes at 124,600 agent-steps per CPU
+second, an estimate of 8.4 minutes; the full run took 522 CPU s (8 min 46 s wall).
 """
 
 import argparse
@@ -70,18 +70,22 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[1])
     parser.add_argument('--trials', type=int, default=25)
     parser.add_argument('--episodes', type=int, default=10)
+    parser.add_argument('--fig57-episodes', type=int, default=300,
+                        help='episodes of the 2-D hands run the Fig. 5.7 estimate uses')
     parser.add_argument('--json', default=None)
     args = parser.parse_args(argv)
     rows = [bench(t, lrn, args.trials, args.episodes) for t, lrn in CASES]
     out = {'rows': rows}
-    g = next(r for r in rows if r['task'] == 'bimanual_hands' and r['learner'] == 'gplvm')
+    g = bench('bimanual_hands', 'gplvm', 25, args.fig57_episodes)
+    out['fig5_7_speed_run'] = g
     out['fig5_7_full_run_minutes_estimate'] = round(
         25 * 5000 * 500 / g['agent_steps_per_s_cpu'] / 60.0, 1)
     for r in rows:
         print(f"{r['task']:15s} {r['learner']:6s} {r['agent_steps']:8d} agent-steps  "
               f"{r['agent_steps_per_s_cpu']:8d}/s CPU  {r['agent_steps_per_s_wall']:8d}/s wall  "
               f"{r['batch_step_us_cpu']:7.1f} us/batch-step")
-    print(json.dumps({'fig5_7_full_run_minutes_estimate':
+    print(json.dumps({'fig5_7_speed_run_agent_steps_per_s_cpu': g['agent_steps_per_s_cpu'],
+                      'fig5_7_full_run_minutes_estimate':
                       out['fig5_7_full_run_minutes_estimate']}))
     if args.json:
         with open(args.json, 'w') as f:
