@@ -13,8 +13,9 @@ between the mean start and the target; alpha 0.9, gamma 0.95, beta 10, dt 0.1;
 5000 episodes x 500 steps; starts N((1, 1, 1.1, 1), 0.1); 20 x 20 latent grid,
 20^4 grid and 8 actions for the full learner; 200 demonstrations.
 ``bimanual_arms`` (5.5.2): joint space of two 2-link arms; theta 0.35, alpha 0.8
-(0.4 here, see below), gamma 0.99, dt 0.05, beta 20, diagonal actions, 5000 x 1000,
-a corridor obstacle, starts uniform over the latent space; 123 demonstrations.
+(0.4 here, see below), gamma 0.99, dt 0.05, beta 20, diagonal actions (0.3 per latent
+axis here, see below), 5000 x 1000, a corridor obstacle, starts uniform over the latent
+space; 123 demonstrations.
 ``lwr_plane`` (5.5.3): as 5.5.2 with theta 4; 100 demonstrations on a plane.
 
 Choices where the thesis is silent (and why)
