@@ -107,7 +107,9 @@ Choices where the thesis is silent (and why)
   settings: 95.6 % (every trial 84-99 %; of 2500 greedy runs 86 timed out and 25, one
   start in every trial, broke the constraint; none hit the obstacle or left the box;
   hands within 4.3 mm of 0.1 m apart on every successful path); PCA 0 % (2425 runs
-  break the constraint).
+  break the constraint). The same run with seed 1: 90.8 % (one trial at 37 %, the
+  others 78-98 %; 206 timeouts, 25 constraint; success within twice the radius
+  93.1 %: an off-target maximum is rarer, not impossible); PCA 0 %.
 - Success (greedy evaluation): the task-space distance to the target falls below
   ``success_radius`` (0.1 m for the hands tasks' 4-vector; 5 % of the larger demo
   extent for ``lwr_plane``) before the episode is terminated or runs out of steps.
