@@ -34,7 +34,8 @@ the generative mapping is exact too (the thesis's simplifying assumption, L1304)
 driver's first-order response ``y <- y' + (y - y') exp(-dt / tau)`` (tau 0.05 s
 default) with Gaussian sensor noise ``noise_std`` (rad or m, default 1e-3) on the
 measurement, which the out-of-sample mapping ``encode(y_meas, encode_method)``
-(``'gp'``) returns to latent space; reward and termination use the true posture.
+(``'gp'``; ``'ml'`` returns decoded postures exactly, see :class:`LatentEnv`) returns
+to latent space; reward and termination use the true posture.
 
 """
 
@@ -147,7 +148,19 @@ class LatentEnv:
     noise_std : float
         Sensor noise standard deviation (joint units).
     encode_method : str
-        Out-of-sample mapping for ``encode``.
+        Out-of-sample mapping for ``encode`` (``'gp'``, ``'ml'``, ``'ll'``, ``'gp+ml'``).
+        With first-order tracking every step is encoded, and the round trip
+        ``encode(decode(z))`` should return the commanded point. Measured on
+        ``bimanual_arms`` (a GPLVM, 200 random latent points): the round-trip error of
+        ``'gp'`` has median 0.137 standardised latent units (nine latent steps), that
+        of ``'ml'`` is below 1e-4; greedy policies trained with perfect tracking (4
+        trials x 400 episodes) reached 86 % of 20 starts with perfect tracking, 84 %
+        with first-order tracking through ``'ml'`` and 46 % (of 50) through ``'gp'``,
+        whose bias stalled the runs about 0.11 m from the target (also with no sensor
+        noise and tau 1e-4 s). ``'ml'`` costs 4.3 ms per call of 4 postures against
+        0.02 ms, too slow for training (a 4 x 400 first-order run did not finish in
+        10 minutes), so ``'gp'`` stays the default; evaluate first-order runs with
+        ``'ml'``.
     margin : float
         Box widening as a fraction of the latent range.
 
