@@ -15,8 +15,8 @@ Subcommands of ``latent-control-experiment``:
 Settings are the thesis's except where :mod:`latent_control.rl.tasks` documents a
 measured deviation (``bimanual_arms`` alpha 0.4, the hands' latent action size, the
 per-task terminal-point update of :mod:`latent_control.rl.training`, and on
-``bimanual_arms`` the look-ahead box rule, the infeasible initial weights and the
-decaying learning rate).
+``bimanual_arms`` the look-ahead box rule, the infeasible initial weights, the
+decaying learning rate, the latent action 0.3 and the initial weights' spread 1e-3).
 
 Options: ``--trials --episodes --steps --seed --json --quick --figures DIR --jobs N
 --eval-starts N --tracking {perfect,first_order} --gplvm-iters N``. ``--quick`` runs
